@@ -1,12 +1,15 @@
-"""Where the cases run: joblib's loky processes on this machine (the default, in
-:mod:`ehbench.runner`) or a dask.distributed cluster through joblib's dask backend.
+"""Where the cases run: loky processes on this machine (the default; joblib's reusable
+executor) or a dask.distributed cluster (its futures API).
 
 ``--backend dask`` without ``--scheduler`` starts a local cluster (one single-threaded worker
 process per job, dashboard on a free port) for the run and closes it after; with ``--scheduler
 tcp://host:8786`` it connects to a running cluster, whose workers decide the parallelism
-(``-j`` is ignored). Either way joblib sends each task, a chunk of ``(run_id, Case)`` and the
-trace options, to a worker and streams the :class:`ehbench.store.RunResult` lists back as
-they finish; only the parent writes the results file. The workers must run the same
+(``-j`` is ignored). Either way each task, a chunk of ``(run_id, Case)`` and the trace
+options, goes to a worker as a future, at most two per worker in flight, and the
+:class:`ehbench.store.RunResult` lists stream back as they finish (:func:`windowed`); only
+the parent writes the results file. While they stream, Ctrl-C and SIGTERM only set a flag
+that the stream checks between waits (:class:`Interrupts`), so that the KeyboardInterrupt
+is raised in ehbench's own code and nowhere else. The workers must run the same
 ehbench: :meth:`DaskPool.start` compares a hash of every ``ehbench/**/*.py`` on each worker
 with the parent's and refuses a mismatch. ``docs/distributed.md`` shows how to run on a
 cluster.
@@ -14,8 +17,11 @@ cluster.
 
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
+import functools
 import hashlib
+import itertools
 import logging
 import signal
 import threading
@@ -124,21 +130,19 @@ class DaskPool:
     def stream(
         self, fn: Callable[..., Any], tasks: Sequence[tuple[Any, ...]]
     ) -> Generator[Any, None, None]:
-        """``fn(*task)`` for each task on the cluster, results as they finish (unordered).
-        Closing the generator drops the tasks not started."""
-        with joblib.parallel_config(backend="dask", client=self.client):
-            par = joblib.Parallel(return_as="generator_unordered", batch_size=1)
-            gen = par(joblib.delayed(fn)(*task) for task in tasks)
-        ctrl_c = _Interrupts()
-        try:
-            with ctrl_c:
-                for result in gen:
-                    ctrl_c.check()
-                    yield result
-        finally:
-            with warnings.catch_warnings():  # joblib warns that unconsumed results are dropped
-                warnings.simplefilter("ignore")
-                gen.close()
+        """``fn(*task)`` for each task on the cluster, results as they finish (unordered),
+        at most two tasks per worker in flight. Closing the generator cancels the rest."""
+        from distributed import wait
+
+        def wait_any(pending: list[Any], timeout: float) -> None:
+            with contextlib.suppress(TimeoutError):
+                wait(pending, timeout=timeout, return_when="FIRST_COMPLETED")
+
+        client = self.client
+        yield from windowed(
+            lambda *task: client.submit(fn, *task, pure=False), wait_any, tasks,
+            2 * self.workers(),
+        )  # fmt: skip
 
     def close(self) -> None:
         """Close the client and the local cluster (if this pool started them)."""
@@ -165,12 +169,13 @@ def _sigint_ignored() -> Iterator[None]:
         signal.signal(signal.SIGINT, old)
 
 
-class _Interrupts:
-    """Ctrl-C (or a SIGTERM the CLI turns into KeyboardInterrupt) while results stream in:
-    the usual handler runs, and the signal is remembered, because the distributed client's
-    weak references can swallow the exception (one raised in a weakref callback is only
-    printed); :meth:`check` raises it again at the next result. Signals whose handler is not
-    a Python function (ignored, or the default of SIGTERM) are left alone."""
+class Interrupts:
+    """Ctrl-C (SIGINT) and SIGTERM deferred while results stream in from a pool: the handler
+    only remembers the signal, and :meth:`check` raises KeyboardInterrupt where the stream
+    polls. Raised from the handler itself, the exception would land wherever the main thread
+    happens to be, for instance in a weak-reference callback of the distributed client, where
+    Python prints it as "Exception ignored in ..." with a traceback and drops it. Outside the
+    main thread (where handlers cannot be set) nothing is deferred."""
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
@@ -179,27 +184,89 @@ class _Interrupts:
         self._old: dict[int, Any] = {}
 
     def check(self) -> None:
+        """KeyboardInterrupt if a signal came since the start."""
         if self.seen:
             raise KeyboardInterrupt
 
-    def _wrap(self, old: Callable[..., Any]) -> Callable[[int, Any], None]:
-        def handle(signum: int, frame: Any) -> None:
-            self.seen = True
-            old(signum, frame)
+    def _remember(self, signum: int, frame: Any) -> None:
+        self.seen = True
 
-        return handle
-
-    def __enter__(self) -> _Interrupts:
+    def __enter__(self) -> Interrupts:
         if threading.current_thread() is threading.main_thread():
             for sig in self.SIGNALS:
-                old = signal.getsignal(sig)
-                if callable(old):
-                    self._old[sig] = signal.signal(sig, self._wrap(old))
+                if callable(signal.getsignal(sig)):  # ignored or default ones stay as they are
+                    self._old[sig] = signal.signal(sig, self._remember)
         return self
 
     def __exit__(self, *exc: object) -> None:
         for sig, old in self._old.items():
             signal.signal(sig, old)
+
+
+POLL_S = 0.1  #: longest wait for a result before looking for a Ctrl-C [s]
+
+
+def windowed(
+    submit: Callable[..., Any],
+    wait_any: Callable[[list[Any], float], None],
+    tasks: Sequence[tuple[Any, ...]],
+    window: int,
+) -> Generator[Any, None, None]:
+    """Results of ``submit(*task)`` futures as they finish, at most ``window`` in flight.
+    ``wait_any(pending, timeout)`` returns when one is done or the timeout passed. A Ctrl-C
+    is raised as KeyboardInterrupt between waits (:class:`Interrupts`); a task's exception
+    is raised at its result; closing the generator cancels the futures not yet done."""
+    queue = iter(tasks)
+    pending: list[Any] = []
+    with Interrupts() as ctrl_c:
+        try:
+            while True:
+                ctrl_c.check()
+                pending.extend(submit(*t) for t in itertools.islice(queue, window - len(pending)))
+                if not pending:
+                    return
+                wait_any(pending, POLL_S)
+                done = [f for f in pending if f.done()]
+                for f in done:
+                    pending.remove(f)
+                    ctrl_c.check()
+                    yield f.result()
+        finally:
+            for f in pending:
+                f.cancel()
+
+
+_ONE_THREAD = {v: "1" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+
+
+def _worker_init() -> None:
+    """A loky worker ignores Ctrl-C from its first instant: the parent stops the pool."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _wait_cf(pending: list[Any], timeout: float) -> None:
+    concurrent.futures.wait(pending, timeout=timeout, return_when="FIRST_COMPLETED")
+
+
+def loky_stream(
+    fn: Callable[..., Any], tasks: Sequence[tuple[Any, ...]], n_jobs: int
+) -> Generator[Any, None, None]:
+    """``fn(*task)`` on ``n_jobs`` loky worker processes of this machine (joblib's reusable
+    executor, single-threaded BLAS, kept warm between runs), results as they finish. A stream
+    closed early (Ctrl-C, --fail-fast, a dead worker) kills the workers."""
+    from joblib.externals.loky import get_reusable_executor
+
+    executor = get_reusable_executor(
+        max_workers=n_jobs, timeout=300, initializer=_worker_init, env=_ONE_THREAD
+    )
+    complete = False
+    try:
+        submit = functools.partial(executor.submit, fn)
+        yield from windowed(submit, _wait_cf, tasks, 2 * n_jobs)
+        complete = True
+    finally:
+        if not complete:
+            executor.shutdown(wait=True, kill_workers=True)
 
 
 @contextlib.contextmanager
@@ -213,5 +280,10 @@ def open_pool(name: str, scheduler: str = "", n_jobs: int = 0) -> Iterator[DaskP
     pool = DaskPool(scheduler, n_jobs)
     try:
         yield pool
-    finally:
+    except BaseException:
+        with Interrupts():  # a second Ctrl-C while closing is the same stop
+            pool.close()
+        raise
+    with Interrupts() as ctrl_c:
         pool.close()
+    ctrl_c.check()

@@ -4,9 +4,8 @@ Ctrl-C, and the commits to the store.
 :func:`run_study` expands the spec, takes the output's lock, reuses the runs already in the
 file (by run id, a content hash: a changed case has a new id and runs again; ``error`` runs
 are retried), commits the journal of an interrupted run, and runs the rest in chunks of
-cases: in this process (``-j 1``) or with joblib's loky backend, or on a dask cluster
-(``--backend dask``, :mod:`ehbench.backends`), results streamed back as they finish
-(``return_as="generator_unordered"``). Workers simulate, measure and compress;
+cases: in this process (``-j 1``), on loky worker processes, or on a dask cluster
+(``--backend dask``), results streamed back as they finish (:mod:`ehbench.backends`). Workers simulate, measure and compress;
 only this process writes: each result goes to the journal at once (crash safety) and into
 the next version of the results file, which a commit (every ``commit_every`` seconds and at
 the end, also after Ctrl-C) puts in place atomically (:mod:`ehbench.store`). Seeds derive
@@ -28,16 +27,16 @@ import subprocess
 import sys
 import time
 import traceback
-import warnings
 from collections.abc import Generator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 import joblib
+from threadpoolctl import threadpool_limits
 
 from ehbench import __version__, store
-from ehbench.backends import DaskPool, open_pool
+from ehbench.backends import DaskPool, loky_stream, open_pool
 from ehbench.case import Case
 from ehbench.evaluate import evaluate
 from ehbench.metrics import ALL_METRIC_KEYS
@@ -158,10 +157,13 @@ def run_case(run_id: str, case: Case, traces: TraceOptions) -> RunResult:
 def run_chunk(
     items: Sequence[tuple[str, Case]], traces: TraceOptions, in_worker: bool = False
 ) -> list[RunResult]:
-    """Run a chunk of (run_id, case); a worker ignores Ctrl-C (the parent stops the pool)."""
+    """Run a chunk of (run_id, case) with one BLAS/OpenMP thread, so that a run gives the
+    same bits in this process, a loky worker and a dask worker; a worker ignores Ctrl-C (the
+    parent stops the pool)."""
     if in_worker:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-    return [run_case(rid, case, traces) for rid, case in items]
+    with threadpool_limits(limits=1):
+        return [run_case(rid, case, traces) for rid, case in items]
 
 
 # --- scheduling ------------------------------------------------------------------------
@@ -223,18 +225,7 @@ def stream(
         for chunk in chunks:
             yield run_chunk(chunk, traces)
         return
-    par = joblib.Parallel(
-        n_jobs=n_jobs, backend="loky", return_as="generator_unordered", batch_size=1
-    )
-    gen = par(joblib.delayed(run_chunk)(chunk, traces, True) for chunk in chunks)
-    try:
-        # not `yield from`: that would close gen before the finally, outside catch_warnings
-        for results in gen:  # noqa: UP028
-            yield results
-    finally:
-        with warnings.catch_warnings():  # joblib warns that unconsumed results are dropped
-            warnings.simplefilter("ignore")
-            gen.close()
+    yield from loky_stream(run_chunk, [(chunk, traces, True) for chunk in chunks], n_jobs)
 
 
 # --- provenance ------------------------------------------------------------------------

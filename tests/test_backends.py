@@ -142,10 +142,13 @@ def test_dask_not_installed_is_one_line_and_exit_2(monkeypatch, tmp_path):
     assert not (tmp_path / "b.h5").exists()
 
 
-def test_ctrl_c_on_a_local_dask_cluster_keeps_what_finished(tmp_path):
+@pytest.mark.parametrize("backend", ["dask", "loky"])
+def test_ctrl_c_on_a_local_dask_cluster_keeps_what_finished(tmp_path, backend):
     """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) stops the parent,
     which commits and closes the cluster; the workers, started with SIGINT ignored, do not
-    die under it (a dying worker left the parent waiting for its results)."""
+    die under it (a dying worker left the parent waiting for its results). No traceback:
+    the parent defers the signal while results stream in (raised from the handler, it
+    landed in the distributed client's weakref callbacks in about half the runs)."""
     import os
     import signal
     import subprocess
@@ -160,7 +163,7 @@ def test_ctrl_c_on_a_local_dask_cluster_keeps_what_finished(tmp_path):
     out = tmp_path / "c.h5"
     exe = Path(sys.executable).with_name("ehbench")
     proc = subprocess.Popen(
-        [str(exe), "run", str(spec), "-o", str(out), "--backend", "dask", "-j", "2"],
+        [str(exe), "run", str(spec), "-o", str(out), "--backend", backend, "-j", "2"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
     )  # fmt: skip
     t0 = time.monotonic()
@@ -173,7 +176,8 @@ def test_ctrl_c_on_a_local_dask_cluster_keeps_what_finished(tmp_path):
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
-    assert "interrupted" in err and "Traceback" not in err
+    assert "interrupted" in err, err
+    assert "Traceback" not in err and "Exception ignored" not in err, err
     kept = {r.run_id for r in read_table(out)}
     assert len(kept) >= 4 and not (tmp_path / "c.h5.journal").exists()
     psutil.wait_procs(family, timeout=10)
