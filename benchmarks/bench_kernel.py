@@ -13,7 +13,7 @@ The run is the nominal case (``experiments/nominal.yaml``: paper rig, NLC k_o = 
   fresh one on the same cache (cached load).
 
 The scipy loop (:func:`scipy_loop`) is the same sampled loop driven from Python: per sample
-``ehbench.simulate.sample_io`` (state check, sensors, controller, record), then
+``ehbench.sim.simulate.sample_io`` (state check, sensors, controller, record), then
 ``solve_ivp`` over one sample period with the held current and ``ehbench.rig.model.rhs`` as
 its right-hand side. It is timed two ways:
 
@@ -46,7 +46,7 @@ RTOLS = (1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)  # tried loosest first, until as a
 
 
 def nominal_case():
-    from ehbench.spec import load_spec
+    from ehbench.study.spec import load_spec
 
     return load_spec(NOMINAL).base
 
@@ -57,7 +57,7 @@ def with_sim(case, **kw):
 
 def state_scale(case) -> np.ndarray:
     """Per-state magnitudes [SI] for the absolute tolerances (as the reference mode uses)."""
-    from ehbench.simulate import _state_scale
+    from ehbench.sim.simulate import _state_scale
 
     return _state_scale(case)
 
@@ -65,10 +65,10 @@ def state_scale(case) -> np.ndarray:
 def scipy_loop(case, method: str, rtol: float, atol_scale: float) -> np.ndarray:
     """The closed loop with solve_ivp once per control period; returns the channel data."""
     from ehbench.control import CONTROLLERS, DesignContext
-    from ehbench.control.signals import N_SIGNALS
+    from ehbench.rig.signals import N_SIGNALS
     from ehbench.rig import model as m
     from ehbench.rig.sensors import initial_io, pack_sensors
-    from ehbench.simulate import N_CH, sample_io
+    from ehbench.sim.simulate import N_CH, sample_io
 
     entry, Ts = CONTROLLERS[case.controller_kind], case.sim.Ts
     n = int(round(case.sim.duration / Ts)) + 1
@@ -99,7 +99,7 @@ def scipy_loop(case, method: str, rtol: float, atol_scale: float) -> np.ndarray:
 
 def force_error(data: np.ndarray, ref: np.ndarray) -> float:
     """Largest |F - F_ref| over the samples [N] (inf if the runs differ in length)."""
-    from ehbench.simulate import C_F
+    from ehbench.sim.simulate import C_F
 
     if data.shape != ref.shape:
         return float("inf")
@@ -135,8 +135,8 @@ def scipy_at_rk4_accuracy(case, ref: np.ndarray, target: float) -> dict:
 JIT_SCRIPT = """
 import json, sys, time
 t0 = time.perf_counter()
-from ehbench.spec import load_spec
-from ehbench.simulate import simulate
+from ehbench.study.spec import load_spec
+from ehbench.sim.simulate import simulate
 t1 = time.perf_counter()
 case = load_spec(sys.argv[1]).base
 t2 = time.perf_counter(); simulate(case); t3 = time.perf_counter(); simulate(case)
@@ -178,7 +178,7 @@ def _plain_entry(method: str, rtol: str, out: str) -> None:
 
 
 def main() -> dict:
-    from ehbench.simulate import simulate
+    from ehbench.sim.simulate import simulate
 
     case = nominal_case()
     duration, step = case.sim.duration, abs(case.reference.F1 - case.reference.F0)

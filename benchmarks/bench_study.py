@@ -66,7 +66,7 @@ def _cold(spec: Path, out: Path, jobs: int, repeat: int = 2) -> float:
 
 def _warm(spec_obj, out: Path, jobs: int, repeat: int = 3):
     """Best (wall [s], summary) of ``run_study`` after a warm-up run in this process."""
-    from ehbench.runner import RunOptions, run_study
+    from ehbench.study.runner import RunOptions, run_study
 
     opts = RunOptions(n_jobs=jobs, force=True)
     run_study(spec_obj, out, opts)  # warm-up: numba loaded, loky workers started
@@ -80,7 +80,7 @@ def _warm(spec_obj, out: Path, jobs: int, repeat: int = 3):
 
 def main() -> dict[str, float]:
     """Run the benchmark, print its figures and return them."""
-    from ehbench.spec import load_spec
+    from ehbench.study.spec import load_spec
 
     tmp = Path(tempfile.mkdtemp(prefix="ehbench-bench-"))
     spec = tmp / "bench.yaml"
@@ -140,7 +140,7 @@ def main() -> dict[str, float]:
 
 
 def _traced(spec_obj, out: Path, trace: dict):
-    from ehbench.runner import RunOptions, run_study
+    from ehbench.study.runner import RunOptions, run_study
     from ehbench.store import TraceOptions
 
     opts = RunOptions(n_jobs=1, force=True, traces=TraceOptions(**trace))

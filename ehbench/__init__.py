@@ -7,7 +7,7 @@ The notebook API::
     traj = simulate(case)
 """
 
-from ehbench._numba_cache import configure as _configure_numba_cache
+from ehbench.core.numba_cache import configure as _configure_numba_cache
 
 _configure_numba_cache()
 

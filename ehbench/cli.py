@@ -14,7 +14,7 @@ from typing import Annotated, Any
 
 import typer
 
-from ehbench.build import SpecError
+from ehbench.core.strict import SpecError
 
 app = typer.Typer(
     add_completion=False,
@@ -59,8 +59,8 @@ def simulate(
     ] = None,
 ) -> None:
     """Run one case (the spec's base case) and print its step metrics."""
-    from ehbench.evaluate import evaluate, write_trajectory
-    from ehbench.spec import load_spec
+    from ehbench.sim.evaluate import evaluate, write_trajectory
+    from ehbench.study.spec import load_spec
 
     try:
         case = load_spec(spec, set_ or []).base
@@ -87,7 +87,7 @@ def tune(
     set_: SetOpt = None,
 ) -> None:
     """Tune a controller on the spec's base case (criteria: see ehbench.tune); print YAML."""
-    from ehbench.spec import load_spec
+    from ehbench.study.spec import load_spec
     from ehbench.tune import TUNERS, provenance, result_yaml
 
     if controller not in TUNERS:
@@ -109,7 +109,7 @@ def tune(
         raise typer.Exit(1)
 
 
-# --- studies: validate, run, metrics, show (ehbench.study, ehbench.runner, ehbench.store) ---
+# --- studies: validate, run, metrics, show (ehbench.study.groups, ehbench.study.runner, ehbench.store) ---
 
 
 @app.command()
@@ -118,9 +118,9 @@ def validate(
     set_: SetOpt = None,
 ) -> None:
     """Check a spec strictly and list its cases: how many, and a table of them."""
-    from ehbench.runner import print_cases
-    from ehbench.spec import load_spec
-    from ehbench.study import expand
+    from ehbench.study.runner import print_cases
+    from ehbench.study.spec import load_spec
+    from ehbench.study.groups import expand
 
     try:
         loaded = load_spec(spec, set_ or [])
@@ -172,9 +172,9 @@ def run(
     """Run a study: every case not yet in the results file, on all cores; resumable."""
     import signal
 
-    from ehbench.backends import BackendError, check
-    from ehbench.runner import RichProgress, RunError, RunOptions, print_summary, run_study
-    from ehbench.spec import load_spec
+    from ehbench.study.backends import BackendError, check
+    from ehbench.study.runner import RichProgress, RunError, RunOptions, print_summary, run_study
+    from ehbench.study.spec import load_spec
     from ehbench.store import ResultsError, TraceOptions
 
     try:
@@ -219,7 +219,7 @@ def analyse(
 ) -> None:
     """Morris / Sobol indices and Monte Carlo summaries of the sampled studies, from the stored
     metrics; stored in /analysis of the file and printed (docs/spec-format.md)."""
-    from ehbench.gsa import GsaError, analyse_file, format_analyses
+    from ehbench.analysis.gsa import GsaError, analyse_file, format_analyses
     from ehbench.store import ResultsError
 
     try:
@@ -243,7 +243,7 @@ def metrics(
     study: Annotated[str | None, typer.Option("--study", help="Only this study.")] = None,
 ) -> None:
     """Print the metrics of a results file (a table, or JSON / CSV / Markdown)."""
-    from ehbench.runner import print_metrics
+    from ehbench.study.runner import print_metrics
     from ehbench.store import ResultsError
 
     chosen = [name for name, on in (("json", as_json), ("csv", as_csv), ("md", as_md)) if on]
@@ -258,7 +258,7 @@ def metrics(
 @app.command()
 def show(results: Annotated[Path, typer.Argument(help="Results file (HDF5).")]) -> None:
     """What a results file holds: studies, counts by status, provenance."""
-    from ehbench.runner import print_show
+    from ehbench.study.runner import print_show
     from ehbench.store import ResultsError
 
     try:
@@ -296,7 +296,7 @@ def report(
                f"{'; ' + verdicts if verdicts else ''}")  # fmt: skip
 
 
-# --- regression: regress, baseline update (ehbench.regress, ehbench.history) ---------------
+# --- regression: regress, baseline update (ehbench.analysis.regress, ehbench.analysis.history) ---------------
 
 BaselineOpt = Annotated[Path, typer.Option("--baseline", help="Baseline file (JSON), e.g. "
                                            "baselines/smoke.json.")]  # fmt: skip
@@ -316,8 +316,8 @@ def regress(
                      "figure here (PNG and SVG); needs --history.")] = None,  # fmt: skip
 ) -> None:
     """Compare results with a baseline: exit 0 pass, 1 regression, 2 error (docs/regression.md)."""
-    from ehbench.history import HistoryError, record
-    from ehbench.regress import FORMATS, BaselineError, regress_files
+    from ehbench.analysis.history import HistoryError, record
+    from ehbench.analysis.regress import FORMATS, BaselineError, regress_files
     from ehbench.store import ResultsError
 
     if as_md and as_json:
@@ -346,7 +346,7 @@ def baseline_update(
 ) -> None:
     """Write the baseline from a results file (full precision, tolerances kept); say what
     changed."""
-    from ehbench.regress import BaselineError, update_file
+    from ehbench.analysis.regress import BaselineError, update_file
     from ehbench.store import ResultsError
 
     try:

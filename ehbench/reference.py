@@ -8,7 +8,7 @@ tracking studies. Every kind is a frozen dataclass in SI units with
 
 - ``evaluate(t) -> (F_d, dF_d/dt)``: vectorised, derivative analytic (the controller
   feeds it forward);
-- ``steps() -> tuple[StepEvent, ...]``: the step changes that `ehbench.metrics` scores;
+- ``steps() -> tuple[StepEvent, ...]``: the step changes that `ehbench.sim.metrics` scores;
 - ``initial_force() -> float``: F_d at t = 0.
 
 `REFERENCES` maps the spec name of each kind to its class. See ``docs/reference.md``.
@@ -22,7 +22,7 @@ from typing import Protocol
 
 import numpy as np
 
-from ehbench.params import fld
+from ehbench.core.fields import fld
 
 #: Fraction of a step below which a tanh transition counts as not started / finished:
 #: outside t0 +- `transition_half_width` the reference is within 0.1 % of its levels.
@@ -92,7 +92,7 @@ def transition_half_width(T: float) -> float:
 
 @dataclass(frozen=True)
 class StepEvent:
-    """One step change of a reference, as scored by `ehbench.metrics`.
+    """One step change of a reference, as scored by `ehbench.sim.metrics`.
 
     Parameters
     ----------

@@ -34,9 +34,9 @@ from typing import Any
 
 import yaml
 
-from ehbench.case import SimSettings
+from ehbench.sim.case import SimSettings
 from ehbench.rig.presets import paper
-from ehbench.units import to_si
+from ehbench.core.units import to_si
 
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "robustness.yaml"  #: base case and claim grids come from here

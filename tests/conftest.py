@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from ehbench.case import Case
+from ehbench.sim.case import Case
 from ehbench.control.model import PlantModel
 from ehbench.rig.params import RigParams
 
@@ -33,7 +33,7 @@ def matched_model() -> Callable[[RigParams], PlantModel]:
 @pytest.fixture(scope="session")
 def nominal_case() -> Case:
     """The base case of ``experiments/nominal.yaml`` (paper rig, NLC, 3 kN pulse)."""
-    from ehbench.spec import load_spec
+    from ehbench.study.spec import load_spec
 
     return load_spec(NOMINAL_SPEC).base
 
@@ -41,6 +41,6 @@ def nominal_case() -> Case:
 @pytest.fixture(scope="session")
 def nominal_run(nominal_case: Case):
     """(Trajectory, metrics) of the nominal case with the default RK4 integrator."""
-    from ehbench.evaluate import evaluate
+    from ehbench.sim.evaluate import evaluate
 
     return evaluate(nominal_case)

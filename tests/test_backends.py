@@ -1,4 +1,4 @@
-"""Backends (ehbench.backends): a dask cluster of two worker processes gives bitwise the
+"""Backends (ehbench.study.backends): a dask cluster of two worker processes gives bitwise the
 metrics and traces of loky for the same study (seeded sensor noise on, a Monte Carlo group
 included), with a scheduler address and with the runner's own local cluster; option errors,
 dask not installed, no scheduler and workers with other code are one-line errors."""
@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from ehbench import backends
-from ehbench.backends import BackendError, DaskPool, check
+from ehbench.study import backends
+from ehbench.study.backends import BackendError, DaskPool, check
 from ehbench.cli import app
-from ehbench.runner import RunOptions, run_study
-from ehbench.spec import load_spec
+from ehbench.study.runner import RunOptions, run_study
+from ehbench.study.spec import load_spec
 from ehbench.store import provenance, read_table, read_trajectory
 
 distributed = pytest.importorskip("distributed")

@@ -12,9 +12,9 @@ from typing import Any
 
 import pytest
 
-from ehbench.report.claims import parse_set
-from ehbench.spec import load_spec
-from ehbench.study import expand
+from ehbench.analysis.claims import parse_set
+from ehbench.study.spec import load_spec
+from ehbench.study.groups import expand
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
 

@@ -16,13 +16,13 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from ehbench import runner
+from ehbench.study import runner
 from ehbench.cli import app
-from ehbench.evaluate import evaluate as real_evaluate
-from ehbench.metrics import ALL_METRIC_KEYS
-from ehbench.spec import load_spec
+from ehbench.sim.evaluate import evaluate as real_evaluate
+from ehbench.sim.metrics import ALL_METRIC_KEYS
+from ehbench.study.spec import load_spec
 from ehbench.store import Journal, lock, pending_runs, read_table
-from ehbench.study import expand, unique_cases
+from ehbench.study.groups import expand, unique_cases
 
 EXE = Path(sys.executable).with_name("ehbench")
 

@@ -12,8 +12,8 @@ import pytest
 from typer.testing import CliRunner
 
 from ehbench.cli import app
-from ehbench.metrics import ALL_METRIC_KEYS
-from ehbench.simulate import CHANNELS
+from ehbench.sim.metrics import ALL_METRIC_KEYS
+from ehbench.sim.simulate import CHANNELS
 
 NOMINAL = Path(__file__).resolve().parents[1] / "experiments" / "nominal.yaml"
 ISSUE_KEYS = ("overshoot_pct", "rise_time_s", "settling_time_s", "steady_state_error_N",

@@ -1,10 +1,10 @@
 """Sensitivity analysis through the whole pipeline (spec -> sampling -> cases -> runner ->
-HDF5 -> ehbench.gsa): Sobol indices of the Ishigami function against their analytic values,
+HDF5 -> ehbench.analysis.gsa): Sobol indices of the Ishigami function against their analytic values,
 Morris effects of a linear function (exact), dropped blocks, stale analyses, the CLI and the
 report's figures.
 
 Choice: the cases are real cases of the spec and go through ``run_study`` and the store; only
-``ehbench.runner.evaluate``, the one function the runner calls per case, is replaced by the
+``ehbench.study.runner.evaluate``, the one function the runner calls per case, is replaced by the
 test (pytest's monkeypatch, as the runner tests do) with a function of the case's sampled
 values. The production code has no evaluator hook or registry for this.
 """
@@ -19,13 +19,14 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from ehbench import gsa, runner
+from ehbench.analysis import gsa
+from ehbench.study import runner
 from ehbench.cli import app
-from ehbench.metrics import ALL_METRIC_KEYS
-from ehbench.runner import RunOptions, run_study
-from ehbench.sampling import Design
-from ehbench.simulate import CHANNELS, Trajectory
-from ehbench.spec import load_spec
+from ehbench.sim.metrics import ALL_METRIC_KEYS
+from ehbench.study.runner import RunOptions, run_study
+from ehbench.study.sampling import Design
+from ehbench.sim.simulate import CHANNELS, Trajectory
+from ehbench.study.spec import load_spec
 from ehbench.store import TraceOptions, read_table
 
 BASE = """\

@@ -19,8 +19,8 @@ import yaml
 from scipy.integrate import solve_ivp
 from typer.testing import CliRunner
 
-from ehbench.build import SpecError
-from ehbench.case import Case, SimSettings
+from ehbench.core.strict import SpecError
+from ehbench.sim.case import Case, SimSettings
 from ehbench.cli import app
 from ehbench.control import CONTROLLERS
 from ehbench.control.position import PositionChirp, PositionPIParams
@@ -42,8 +42,8 @@ from ehbench.identify.regressors import (
     spool_response,
 )
 from ehbench.reference import Chirp
-from ehbench.simulate import simulate
-from ehbench.spec import load_spec
+from ehbench.sim.simulate import simulate
+from ehbench.study.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "experiments" / "identify.yaml"

@@ -1,4 +1,4 @@
-"""Tests of ehbench.metrics against analytic step responses."""
+"""Tests of ehbench.sim.metrics against analytic step responses."""
 
 import math
 
@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ehbench.metrics import (
+from ehbench.sim.metrics import (
     ALL_METRIC_KEYS,
     METRIC_KEYS,
     chatter_rate_hz,

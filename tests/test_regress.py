@@ -1,4 +1,4 @@
-"""ehbench.regress and ehbench.history on synthetic runs: bands, NaN, status, missing and new
+"""ehbench.analysis.regress and ehbench.analysis.history on synthetic runs: bands, NaN, status, missing and new
 runs, label matching, tolerance overrides, the baseline file (exact round trip, malformed
 files with their key paths), and the history with its trend figure. No simulation."""
 
@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from ehbench import regress as rg
+from ehbench.analysis import regress as rg
 from ehbench.cli import app
-from ehbench.history import (
+from ehbench.analysis.history import (
     HistoryError,
     append_history,
     history_entry,
@@ -23,7 +23,7 @@ from ehbench.history import (
     read_history,
     trend_figure,
 )
-from ehbench.metrics import ALL_METRIC_KEYS, METRIC_KEYS
+from ehbench.sim.metrics import ALL_METRIC_KEYS, METRIC_KEYS
 
 KEYS = ("overshoot_pct", "rise_time_s")
 TOL = {"overshoot_pct": rg.Tolerance(abs=0.1, rel=0.01), "rise_time_s": rg.Tolerance(1e-3, 0)}

@@ -21,11 +21,11 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-import ehbench.runner as runner
-from ehbench.evaluate import trajectory_metrics
+import ehbench.study.runner as runner
+from ehbench.sim.evaluate import trajectory_metrics
 from ehbench.report import figures as fg
-from ehbench.simulate import Trajectory, simulate
-from ehbench.spec import load_spec
+from ehbench.sim.simulate import Trajectory, simulate
+from ehbench.study.spec import load_spec
 from ehbench.store import TraceOptions
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -105,17 +105,17 @@ def tiny_results(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def block_simulator(mp: pytest.MonkeyPatch) -> None:
     """Make every way into the simulator raise."""
-    import ehbench.evaluate
-    import ehbench.simulate
+    import ehbench.sim.evaluate
+    import ehbench.sim.simulate
 
     def boom(*_args, **_kwargs):
         raise AssertionError("the report must not simulate")
 
     for mod, name in (
-        (ehbench.simulate, "simulate"),
-        (ehbench.simulate, "closed_loop"),
-        (ehbench.evaluate, "evaluate"),
-        (ehbench.evaluate, "simulate"),
+        (ehbench.sim.simulate, "simulate"),
+        (ehbench.sim.simulate, "closed_loop"),
+        (ehbench.sim.evaluate, "evaluate"),
+        (ehbench.sim.evaluate, "simulate"),
         (runner, "evaluate"),
         (runner, "run_case"),
         (runner, "run_study"),
@@ -207,7 +207,7 @@ def test_metrics_csv_one_row_per_listed_case(report, tiny_results):
 
 
 def test_claims_table_from_the_file(report, tiny_results):
-    from ehbench.report.claims import nominal, split_sets
+    from ehbench.analysis.claims import nominal, split_sets
     from ehbench.store import read_table
 
     summary, _ = report
@@ -229,9 +229,9 @@ def test_claims_table_from_the_file(report, tiny_results):
 
 def test_report_package_never_imports_the_simulator():
     banned = (
-        "ehbench.simulate",
-        "ehbench.evaluate",
-        "ehbench.runner",
+        "ehbench.sim.simulate",
+        "ehbench.sim.evaluate",
+        "ehbench.study.runner",
         "ehbench.rig",
         "ehbench.control",
         "numba",
@@ -252,24 +252,24 @@ def test_report_package_never_imports_the_simulator():
 
 def test_blocked_simulator_really_raises(monkeypatch):
     """The block the report fixture runs under is effective (so the report did not simulate)."""
-    import ehbench.evaluate
+    import ehbench.sim.evaluate
 
     block_simulator(monkeypatch)
     with pytest.raises(AssertionError, match="must not simulate"):
-        ehbench.evaluate.evaluate(None)
+        ehbench.sim.evaluate.evaluate(None)
     with pytest.raises(AssertionError, match="must not simulate"):
         runner.run_case("x", None, TraceOptions())
 
 
 SITECUSTOMIZE = """
 import sys
-import ehbench.simulate as s
+import ehbench.sim.simulate as s
 
 def _blocked(*a, **k):
     raise RuntimeError("simulator unavailable in this process")
 
 s.simulate = s.closed_loop = _blocked
-import ehbench.evaluate as e
+import ehbench.sim.evaluate as e
 e.evaluate = e.simulate = _blocked
 sys.stderr.write("sitecustomize: simulator blocked\\n")
 """

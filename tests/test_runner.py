@@ -1,4 +1,4 @@
-"""The runner (ehbench.runner): resume by run id, reruns of changed cases, --force, errors as
+"""The runner (ehbench.study.runner): resume by run id, reruns of changed cases, --force, errors as
 results, --fail-fast, Ctrl-C, journal recovery, periodic commits, and -j1 == -j2 bitwise."""
 
 from __future__ import annotations
@@ -11,10 +11,10 @@ import h5py
 import numpy as np
 import pytest
 
-from ehbench import runner
-from ehbench.evaluate import evaluate as real_evaluate
-from ehbench.runner import RunOptions, resolve_chunk, resolve_jobs, run_case, run_study
-from ehbench.spec import load_spec
+from ehbench.study import runner
+from ehbench.sim.evaluate import evaluate as real_evaluate
+from ehbench.study.runner import RunOptions, resolve_chunk, resolve_jobs, run_case, run_study
+from ehbench.study.spec import load_spec
 from ehbench.store import (
     Journal,
     ResultsError,
@@ -24,7 +24,7 @@ from ehbench.store import (
     read_table,
     read_trajectory,
 )
-from ehbench.study import expand, unique_cases
+from ehbench.study.groups import expand, unique_cases
 
 SPEC = """\
 name: {name}
@@ -269,7 +269,7 @@ def test_a_broken_pool_keeps_what_finished_and_says_so(tmp_path, monkeypatch):
     ("n", "largest", "jobs"), [(200, 25, 2), (13, 4, 2), (1000, 64, 4), (1, 5, 2)]
 )
 def test_guided_chunks_cover_every_case_and_end_small(n, largest, jobs):
-    from ehbench.runner import chunk_sizes
+    from ehbench.study.runner import chunk_sizes
 
     sizes = chunk_sizes(n, largest, jobs, fixed=False)
     assert sum(sizes) == n and max(sizes) <= largest

@@ -1,4 +1,4 @@
-"""Sampled groups (ehbench.sampling): the distributions against their analytic moments, samples
+"""Sampled groups (ehbench.study.sampling): the distributions against their analytic moments, samples
 as a pure function of (group, seed, n), Monte Carlo cases through the study expansion and the
 runner (same seed: identical cases and metrics; another seed: different), strict errors."""
 
@@ -10,13 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ehbench.build import SpecError
-from ehbench.metrics import ALL_METRIC_KEYS
-from ehbench.runner import RunOptions, run_study
-from ehbench.sampling import Distribution, key_stream, monte_carlo_matrix, open_uniform
-from ehbench.spec import load_spec
+from ehbench.core.strict import SpecError
+from ehbench.sim.metrics import ALL_METRIC_KEYS
+from ehbench.study.runner import RunOptions, run_study
+from ehbench.study.sampling import Distribution, key_stream, monte_carlo_matrix, open_uniform
+from ehbench.study.spec import load_spec
 from ehbench.store import TraceOptions, read_table
-from ehbench.study import expand, parse_groups
+from ehbench.study.groups import expand, parse_groups
 
 BASE = """\
 name: t

@@ -20,7 +20,7 @@ import yaml
 from typer.testing import CliRunner
 
 from ehbench.cli import app
-from ehbench.metrics import ALL_METRIC_KEYS
+from ehbench.sim.metrics import ALL_METRIC_KEYS
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "experiments" / "smoke.yaml"

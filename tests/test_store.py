@@ -17,10 +17,10 @@ import h5py
 import numpy as np
 import pytest
 
-from ehbench.metrics import ALL_METRIC_KEYS
-from ehbench.runner import run_case
-from ehbench.simulate import CHANNELS, simulate
-from ehbench.spec import load_spec
+from ehbench.sim.metrics import ALL_METRIC_KEYS
+from ehbench.study.runner import run_case
+from ehbench.sim.simulate import CHANNELS, simulate
+from ehbench.study.spec import load_spec
 from ehbench.store import (
     ALL_CHANNELS,
     CORE_CHANNELS,
@@ -44,7 +44,7 @@ from ehbench.store import (
     read_trajectory,
     status_counts,
 )
-from ehbench.study import expand
+from ehbench.study.groups import expand
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "experiments" / "smoke.yaml"

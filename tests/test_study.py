@@ -1,4 +1,4 @@
-"""Study expansion (ehbench.study): modes, scale factors after units, unit strings in grids,
+"""Study expansion (ehbench.study.groups): modes, scale factors after units, unit strings in grids,
 kind switching, labels and run ids, and strict errors with key paths and lines."""
 
 from __future__ import annotations
@@ -9,10 +9,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from ehbench.build import SpecError
+from ehbench.core.strict import SpecError
 from ehbench.control import CONTROLLERS
-from ehbench.spec import load_spec
-from ehbench.study import MAX_CASES, expand, unique_cases
+from ehbench.study.spec import load_spec
+from ehbench.study.groups import MAX_CASES, expand, unique_cases
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -2,7 +2,7 @@
 
 The full PID tune on experiments/comparison.yaml runs once (module fixture, ~5-10 s); the
 determinism check runs a reduced search twice. Every criterion of a result is re-checked by
-ordinary simulations through ``ehbench.evaluate``, not by the tuner's own bookkeeping.
+ordinary simulations through ``ehbench.sim.evaluate``, not by the tuner's own bookkeeping.
 """
 
 import dataclasses
@@ -14,12 +14,12 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from ehbench.build import SpecError, merge
+from ehbench.core.strict import SpecError, merge
 from ehbench.cli import app
 from ehbench.control.lsfi import LSFIParams
 from ehbench.control.pid import PIDParams
-from ehbench.evaluate import evaluate
-from ehbench.spec import load_spec
+from ehbench.sim.evaluate import evaluate
+from ehbench.study.spec import load_spec
 from ehbench.tune import (
     Criteria,
     Evaluation,
@@ -206,7 +206,7 @@ def test_a_case_with_a_delay_leaves_no_room_for_the_delay_margin(case):
 
 def test_itae_weights_late_errors_by_time():
     from ehbench.reference import SmoothStep
-    from ehbench.simulate import CHANNELS, Trajectory
+    from ehbench.sim.simulate import CHANNELS, Trajectory
 
     ref = SmoothStep(F0=0.0, F1=100.0, t0=0.1, T=0.01)
     t = np.linspace(0.0, 0.5, 501)

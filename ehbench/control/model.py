@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ehbench.params import check_bounds, fld
+from ehbench.core.fields import check_bounds, fld
 from ehbench.rig.params import CV_UNIT
 
 

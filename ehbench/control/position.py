@@ -26,8 +26,8 @@ from dataclasses import MISSING, dataclass
 import numpy as np
 from numba import njit
 
-from ehbench.control.signals import Y_DFD, Y_FD, Y_TS, Y_X
-from ehbench.params import check_bounds, fld
+from ehbench.rig.signals import Y_DFD, Y_FD, Y_TS, Y_X
+from ehbench.core.fields import check_bounds, fld
 from ehbench.reference import Chirp, StepEvent
 
 # packed parameter vector

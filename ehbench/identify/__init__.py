@@ -94,7 +94,7 @@ def hac_lags(analysis: Analysis, Ts: float) -> int:
 def identify(spec: IdentifySpec, printed_signs: bool = False) -> IdentifyResult:
     """Run every chirp on the rig, fit (the spool, then) both chambers of every record,
     combine. ``printed_signs`` uses the D2, D4 signs as printed in Eqs (44)-(45)."""
-    from ehbench.simulate import simulate
+    from ehbench.sim.simulate import simulate
 
     a, k = spec.analysis, spec.known
     records = [record(simulate(c), c, a) for c in experiment_cases(spec)]

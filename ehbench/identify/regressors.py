@@ -22,7 +22,7 @@ import numpy as np
 from scipy.linalg import expm
 from scipy.signal import butter, lfilter, sosfiltfilt, ss2tf
 
-from ehbench.case import Case
+from ehbench.sim.case import Case
 from ehbench.identify.schema import Analysis, Known
 
 Spool = tuple[np.ndarray, np.ndarray, np.ndarray]  # x_v at interval start, end, mean [A]

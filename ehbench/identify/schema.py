@@ -15,11 +15,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ehbench.build import SpecError, merge
-from ehbench.case import Case, SimSettings
+from ehbench.core.strict import SpecError, merge
+from ehbench.sim.case import Case, SimSettings
 from ehbench.control.model import PlantModel
 from ehbench.control.position import PositionChirp, PositionPIParams
-from ehbench.params import check_bounds, fld
+from ehbench.core.fields import check_bounds, fld
 from ehbench.rig.params import RigParams
 
 TOP_KEYS = ("name", "description", "rig", "controller", "chirps", "experiment", "sim",
@@ -158,7 +158,7 @@ def _sim(doc: dict[str, Any]) -> SimSettings:
 
 def build_identify_spec(doc: dict[str, Any], default_name: str = "identify") -> IdentifySpec:
     """The :class:`IdentifySpec` of a raw document; errors name the key path."""
-    from ehbench.spec import build_rig
+    from ehbench.study.spec import build_rig
 
     unknown = sorted(set(doc) - set(TOP_KEYS))
     if unknown:
@@ -186,7 +186,7 @@ def build_identify_spec(doc: dict[str, Any], default_name: str = "identify") -> 
 def load_identify_spec(path: str | Path, overrides: list[str] | tuple[str, ...] = ()
                        ) -> IdentifySpec:  # fmt: skip
     """Read an identification spec, apply ``key.path=value`` overrides, validate."""
-    from ehbench.spec import apply_override, parse_override, read_yaml
+    from ehbench.study.spec import apply_override, parse_override, read_yaml
 
     p = Path(path)
     if not p.is_file():

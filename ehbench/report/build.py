@@ -26,7 +26,7 @@ import numpy as np  # noqa: E402
 
 from ehbench import store  # noqa: E402
 from ehbench.reference import REFERENCES, StepEvent  # noqa: E402
-from ehbench.report import claims as cl  # noqa: E402
+from ehbench.analysis import claims as cl  # noqa: E402
 from ehbench.report import figures as fg  # noqa: E402
 from ehbench.report import html, tables  # noqa: E402
 from ehbench.store import RunRecord  # noqa: E402
@@ -482,7 +482,7 @@ def plan(
         parsed = cl.parse_set(name)
         if parsed is not None and parsed[0] in special:
             continue
-        if len(recs) > MAX_GROUP_RUNS:  # a sampled study: its analysis figure (ehbench.gsa)
+        if len(recs) > MAX_GROUP_RUNS:  # a sampled study: its analysis figure (ehbench.analysis.gsa)
             notes.append(f"group {name}: {len(recs)} runs, too many to draw as transients")
             continue
         s = FigureSpec(
@@ -504,9 +504,9 @@ def plan(
 
 
 def sampled_figures(f: Any, out_dir: Path, say: Progress) -> list[Drawn]:
-    """Morris, Sobol and Monte Carlo figures of the analyses stored in the file (ehbench.gsa,
+    """Morris, Sobol and Monte Carlo figures of the analyses stored in the file (ehbench.analysis.gsa,
     which reads /analysis and /metrics only)."""
-    from ehbench import gsa
+    from ehbench.analysis import gsa
 
     drawn = []
     for a, fig in gsa.analysis_figures(f):
@@ -525,10 +525,10 @@ def _write(path: Path, text: str) -> Path:
 
 
 def history_item(history_path: str | Path | None, out_dir: Path) -> Drawn | None:
-    """The nightly trend figure of a metrics history file (``ehbench.history``), if any."""
+    """The nightly trend figure of a metrics history file (``ehbench.analysis.history``), if any."""
     if history_path is None or not Path(history_path).is_file():
         return None
-    from ehbench.history import history_figure  # noqa: PLC0415 (only when a history is given)
+    from ehbench.analysis.history import history_figure  # noqa: PLC0415 (only when a history is given)
 
     fig = history_figure(history_path)
     if fig is None:

@@ -14,7 +14,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from ehbench.report.claims import ClaimResult, counts, is_variant, parse_set
+from ehbench.analysis.claims import ClaimResult, counts, is_variant, parse_set
 from ehbench.report.tables import (
     CALIBRATION_NOTE,
     CALIBRATION_TITLE,

@@ -12,7 +12,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-from ehbench.report.claims import ClaimResult, counts, is_variant
+from ehbench.analysis.claims import ClaimResult, counts, is_variant
 from ehbench.store import RunRecord, metrics_csv, status_class
 
 __all__ = [

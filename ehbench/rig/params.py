@@ -1,7 +1,7 @@
 """Parameters of the simulated rig (the truth), in SI units.
 
 Every field carries its unit in brackets and its bounds in the field metadata (see
-:func:`ehbench.params.fld`). The presets live in :mod:`ehbench.rig.presets`, where each
+:func:`ehbench.core.fields.fld`). The presets live in :mod:`ehbench.rig.presets`, where each
 value is labelled *stated*, *derived* or *typical* with its reason (``../shared/RIG-NOTES.md``).
 
 Symbols follow the paper's nomenclature (``docs/nomenclature.md``). The spool position is
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ehbench.params import check_bounds, fld
+from ehbench.core.fields import check_bounds, fld
 
 CV_UNIT = "m^3/(s*A*Pa^0.5)"
 

@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ehbench.control.signals import Y_FL, Y_PB, Y_PT, Y_V, Y_X
+from ehbench.rig.signals import Y_FL, Y_PB, Y_PT, Y_V, Y_X
 from ehbench.rig.model import X_PB, X_PT, X_VP, X_XP, X_Z, specimen_force
 from ehbench.rig.params import Sensors
 

@@ -3,7 +3,7 @@ indices with confidence intervals, Monte Carlo summaries, their HDF5 group and f
 
 The inputs are read back from the results file, never recomputed from a simulation: the
 sample matrix from the ``given`` values of the study's listings (row = ``position``), which
-must equal the design's matrix (:mod:`ehbench.sampling`), and the outputs from the
+must equal the design's matrix (:mod:`ehbench.study.sampling`), and the outputs from the
 ``/metrics`` table. Only runs with status ``ok`` and a finite value count; a Sobol base
 sample or a Morris trajectory with a missing row is dropped whole (the estimators need
 complete blocks) and the number dropped is recorded: indices from the rest are biased if
@@ -38,7 +38,7 @@ from ehbench import __version__, store
 from ehbench.store import RunRecord
 
 if TYPE_CHECKING:  # the report reads analyses without the spec side (pint, yaml, SALib)
-    from ehbench.sampling import Design
+    from ehbench.study.sampling import Design
 
 CONF_LEVEL = 0.95  #: confidence level of the bootstrap intervals [-]
 NUM_RESAMPLES = 1000  #: bootstrap resamples of the confidence intervals
@@ -408,7 +408,7 @@ def refresh(out: Path, designs: Sequence[Design]) -> list[str]:
 
 def spec_of(results: Path) -> Any:
     """The spec a results file was made from (its stored text and overrides), parsed again."""
-    from ehbench.spec import load_spec
+    from ehbench.study.spec import load_spec
 
     prov = store.provenance(results)
     with tempfile.TemporaryDirectory(prefix="ehbench-analyse-") as tmp:
@@ -419,7 +419,7 @@ def spec_of(results: Path) -> Any:
 
 def designs_of(spec: Any) -> list[Design]:
     """The designs of a spec's sampled groups, in spec order."""
-    from ehbench.study import parse_groups
+    from ehbench.study.groups import parse_groups
 
     return [g.design for g in parse_groups(spec) if g.design is not None]
 
@@ -429,7 +429,7 @@ def analyse_file(
 ) -> list[Analysis]:
     """``ehbench analyse``: analyse the sampled studies of a results file (all, or
     ``studies``) on their metrics (or ``metrics``), store and return the analyses."""
-    from ehbench.metrics import ALL_METRIC_KEYS
+    from ehbench.sim.metrics import ALL_METRIC_KEYS
 
     results = Path(results)
     bad = [m for m in metrics if m not in ALL_METRIC_KEYS]

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from functools import cache
 from typing import Any
 
-from ehbench.params import check_bounds, fld
+from ehbench.core.fields import check_bounds, fld
 from ehbench.rig.params import RigParams
 
 INTEGRATORS = ("rk4", "reference")

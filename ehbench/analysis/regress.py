@@ -28,8 +28,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from ehbench.metrics import ALL_METRIC_KEYS
-from ehbench.params import check_bounds, fld
+from ehbench.sim.metrics import ALL_METRIC_KEYS
+from ehbench.core.fields import check_bounds, fld
 
 FORMAT = "ehbench-baseline"
 FORMAT_VERSION = 1

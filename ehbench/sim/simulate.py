@@ -17,10 +17,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from ehbench.case import Case
+from ehbench.sim.case import Case
 from ehbench.control import CONTROLLERS, DesignContext
 from ehbench.control.dispatch import control_step
-from ehbench.control.signals import N_SIGNALS, Y_DFD, Y_FD, Y_PB, Y_PT, Y_T, Y_TS, Y_V, Y_X
+from ehbench.rig.signals import N_SIGNALS, Y_DFD, Y_FD, Y_PB, Y_PT, Y_T, Y_TS, Y_V, Y_X
 from ehbench.rig import model as m
 from ehbench.rig.sensors import initial_io, measure, pack_sensors
 

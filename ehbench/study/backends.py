@@ -58,7 +58,7 @@ def check(name: str, scheduler: str = "") -> None:
 
 def code_hash() -> str:
     """SHA-256 (16 hex digits) of every ``ehbench/**/*.py`` in path order: the same code."""
-    root = Path(__file__).resolve().parent
+    root = Path(__file__).resolve().parents[1]
     h = hashlib.sha256()
     for path in sorted(root.rglob("*.py")):
         h.update(str(path.relative_to(root)).encode())

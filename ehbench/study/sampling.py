@@ -1,13 +1,13 @@
 """Sampled study kinds: ``monte_carlo`` (seeded distributions) and ``sensitivity`` (SALib's
-Morris and Sobol designs), parsed from a spec group into a zip :class:`ehbench.study.Group`.
+Morris and Sobol designs), parsed from a spec group into a zip :class:`ehbench.study.groups.Group`.
 
 A sampled group is a design: a sample matrix (one row per case, one column per dotted key)
 that is a pure function of the group (its keys, distributions or bounds), its ``seed`` and
 its ``n``. :func:`parse_sampled_group` validates the group strictly (key paths and lines in
 every error), draws the matrix and returns a ``zip`` group whose axes hold the sampled
-values (SI numbers, or :class:`ehbench.study.Scale` factors with ``scale: true``), so the
+values (SI numbers, or :class:`ehbench.study.groups.Scale` factors with ``scale: true``), so the
 cases are built, labelled, hashed and stored exactly like those of a grid. The row of a case
-is its ``position`` in the group; :mod:`ehbench.gsa` analyses the stored metrics in that
+is its ``position`` in the group; :mod:`ehbench.analysis.gsa` analyses the stored metrics in that
 order. ``docs/spec-format.md`` ("Sampled groups") describes the format.
 
 Monte Carlo draws each key from its own stream, ``numpy.random.default_rng(SeedSequence(
@@ -26,10 +26,10 @@ from typing import Any
 
 import numpy as np
 
-from ehbench.build import SpecError, merge
-from ehbench.metrics import ALL_METRIC_KEYS
-from ehbench.spec import Spec
-from ehbench.study import (
+from ehbench.core.strict import SpecError, merge
+from ehbench.sim.metrics import ALL_METRIC_KEYS
+from ehbench.study.spec import Spec
+from ehbench.study.groups import (
     STRUCTURAL,
     Axis,
     Group,
@@ -41,7 +41,7 @@ from ehbench.study import (
     _parse_set,
     parse_controllers,
 )
-from ehbench.units import to_si
+from ehbench.core.units import to_si
 
 SAMPLED_KINDS = ("monte_carlo", "sensitivity")
 GROUP_KINDS = ("grid", *SAMPLED_KINDS)
@@ -90,7 +90,7 @@ class Distribution:
 
 @dataclass(frozen=True)
 class Design:
-    """A sampled group's design: what :mod:`ehbench.gsa` needs to analyse its runs.
+    """A sampled group's design: what :mod:`ehbench.analysis.gsa` needs to analyse its runs.
 
     ``bounds`` [SI, or factors where ``scale``] for a sensitivity group; ``dists`` for a
     Monte Carlo group. ``block`` is the number of consecutive rows that belong together
@@ -336,7 +336,7 @@ def _check_params(spec: Spec, path: str, dist: str, p: dict[str, float]) -> None
 def _sensitivity(
     spec: Spec, name: str, body: dict, base: Any, common: tuple[int, int], metrics: tuple
 ) -> Design:
-    from ehbench.gsa import require_salib
+    from ehbench.analysis.gsa import require_salib
 
     path = f"groups.{name}"
     try:

@@ -11,7 +11,7 @@ practitioner requires (``docs/controllers.md``, "Tuning", says why these):
 **Criteria** (:class:`Criteria`, the same for both controllers). A run *passes* if it is
 stable (status ok) and, for every step event (application and removal),
 ``oscillation_count <= max_oscillations`` (sign changes of F - F_to after the first peak,
-0.5 % dead band, :func:`ehbench.metrics.oscillation_count`; 3 or more is the "oscillation"
+0.5 % dead band, :func:`ehbench.sim.metrics.oscillation_count`; 3 or more is the "oscillation"
 of CLAIMS C7). A controller meets the criteria if
 
 - its nominal run passes and ``|steady-state error| <= ss_tol |F_to - F_from|`` for every
@@ -67,17 +67,17 @@ import numpy as np
 import yaml
 from scipy.optimize import minimize
 
-from ehbench.build import SpecError
-from ehbench.case import Case
+from ehbench.core.strict import SpecError
+from ehbench.sim.case import Case
 from ehbench.control import DesignContext
 from ehbench.control.linearise import operating_force, operating_point
 from ehbench.control.lsfi import LSFIParams, design_model, hydraulic_pair
 from ehbench.control.model import PlantModel, pack_model
 from ehbench.control.nlc import g_F
 from ehbench.control.pid import PIDParams
-from ehbench.metrics import step_metrics, window_bounds
-from ehbench.params import check_bounds, fld
-from ehbench.simulate import Trajectory, simulate
+from ehbench.sim.metrics import step_metrics, window_bounds
+from ehbench.core.fields import check_bounds, fld
+from ehbench.sim.simulate import Trajectory, simulate
 
 KIND_OF = {PIDParams: "pid", LSFIParams: "lsfi"}
 
@@ -707,7 +707,7 @@ def result_dict(r: TuneResult | LSFITuneResult,
 
 def provenance(spec: Any, command: str) -> dict[str, Any]:
     """Where a tuning came from: date, command, spec name, rig preset and a digest of the
-    rig's full parameter set (``spec`` an :class:`ehbench.spec.Spec`)."""
+    rig's full parameter set (``spec`` an :class:`ehbench.study.spec.Spec`)."""
     rig = spec.doc.get("rig") or {}
     text = json.dumps(dataclasses.asdict(spec.base.rig), sort_keys=True, default=list)
     return {

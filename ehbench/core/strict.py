@@ -1,7 +1,7 @@
 """Strict construction of frozen parameter dataclasses from plain dicts (YAML, JSON).
 
 One generic function, :func:`merge`, walks a dataclass's fields: nested dataclasses recurse,
-floats go through :func:`ehbench.units.to_si` with the field's declared unit, ints, bools,
+floats go through :func:`ehbench.core.units.to_si` with the field's declared unit, ints, bools,
 strings and tuples are type-checked. Unknown keys are errors. Every error is a
 :class:`SpecError` whose message starts with the dotted key path.
 """
@@ -13,7 +13,7 @@ import typing
 from functools import cache
 from typing import Any
 
-from ehbench.units import to_si
+from ehbench.core.units import to_si
 
 
 class SpecError(ValueError):

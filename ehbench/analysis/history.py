@@ -20,7 +20,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-from ehbench.regress import Comparison, Run, decode_float, encode_float, status_class
+from ehbench.analysis.regress import Comparison, Run, decode_float, encode_float, status_class
 
 #: headline metrics of the nominal run: key -> (title, unit, scale to the plotted unit)
 HEADLINE: Mapping[str, tuple[str, str, float]] = {
@@ -44,8 +44,8 @@ def nominal_run_id(prov: Mapping[str, Any]) -> str | None:
     """Run id of the base case of the spec stored in the results' provenance, or None.
 
     Rebuilds the case from ``spec_text`` and ``spec_overrides`` (no simulation)."""
-    from ehbench.build import SpecError
-    from ehbench.spec import apply_override, build_case, parse_override, read_yaml
+    from ehbench.core.strict import SpecError
+    from ehbench.study.spec import apply_override, build_case, parse_override, read_yaml
 
     try:
         doc = read_yaml(str(prov.get("spec_text", "")), "spec_text")
@@ -112,9 +112,9 @@ def _case_info(claims: Any, case: Mapping[str, Any]) -> Any:
 
 def claims_counts(results: Path) -> dict[str, int] | None:
     """{"holds", "does not hold", "undecided"} of the paper's claims on the results, or None
-    if ``ehbench.report.claims`` is not there (or cannot judge this file)."""
+    if ``ehbench.analysis.claims`` is not there (or cannot judge this file)."""
     try:
-        from ehbench.report import claims
+        from ehbench.analysis import claims
     except ImportError:
         return None
     from ehbench import store

@@ -4,7 +4,7 @@ A spec has the top-level keys ``name``, ``description``, ``rig`` (``preset`` plu
 overrides per section), ``controller`` (``kind`` plus that controller's fields),
 ``reference`` (``kind`` plus its fields), ``sim`` (SimSettings), ``controllers`` (the fields
 of other controller kinds, used when a group switches ``controller.kind``) and ``groups``
-(studies, expanded by :mod:`ehbench.study`). Quantities may be numbers in SI or strings with
+(studies, expanded by :mod:`ehbench.study.groups`). Quantities may be numbers in SI or strings with
 units. ``--set key=value`` overrides are applied to the raw document before validation, so
 they are validated exactly like the file. Errors name the key path and, for values that come
 from the file, its line (``docs/spec-format.md``).
@@ -18,8 +18,8 @@ from typing import Any
 
 import yaml
 
-from ehbench.build import SpecError, merge
-from ehbench.case import Case, SimSettings
+from ehbench.core.strict import SpecError, merge
+from ehbench.sim.case import Case, SimSettings
 from ehbench.control import CONTROLLERS
 from ehbench.control.model import PlantModel
 from ehbench.reference import REFERENCES

@@ -20,7 +20,7 @@ def source_hash(root: Path) -> str:
     h = hashlib.sha256()
     for path in sorted(root.rglob("*.py")):
         text = path.read_bytes()
-        if b"numba" not in text or path.name == "_numba_cache.py":
+        if b"numba" not in text or path.name == "numba_cache.py":
             continue
         h.update(str(path.relative_to(root)).encode())
         h.update(text)
@@ -30,7 +30,7 @@ def source_hash(root: Path) -> str:
 def configure() -> str:
     """Point numba's cache at ``$NUMBA_CACHE_DIR/<source hash>`` (or a per-user default)."""
     base = os.environ.get("NUMBA_CACHE_DIR") or str(Path.home() / ".cache" / "ehbench" / "numba")
-    digest = source_hash(Path(__file__).resolve().parent)
+    digest = source_hash(Path(__file__).resolve().parents[1])
     if Path(base).name == digest:  # already configured (a child process inherits it)
         return base
     target = str(Path(base) / digest)

@@ -3,7 +3,7 @@
 Each parameter is declared with :func:`fld`, which records its SI unit, a one-line
 description and optional bounds in the field metadata. :func:`check_bounds` is called from
 ``__post_init__`` so that a dataclass built from Python is validated exactly like one built
-from a YAML spec (``ehbench.spec`` reads the same metadata for unit conversion).
+from a YAML spec (``ehbench.study.spec`` reads the same metadata for unit conversion).
 """
 
 from __future__ import annotations

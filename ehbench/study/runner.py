@@ -5,12 +5,12 @@ Ctrl-C, and the commits to the store.
 file (by run id, a content hash: a changed case has a new id and runs again; ``error`` runs
 are retried), commits the journal of an interrupted run, and runs the rest in chunks of
 cases: in this process (``-j 1``), on loky worker processes, or on a dask cluster
-(``--backend dask``), results streamed back as they finish (:mod:`ehbench.backends`). Workers simulate, measure and compress;
+(``--backend dask``), results streamed back as they finish (:mod:`ehbench.study.backends`). Workers simulate, measure and compress;
 only this process writes: each result goes to the journal at once (crash safety) and into
 the next version of the results file, which a commit (every ``commit_every`` seconds and at
 the end, also after Ctrl-C) puts in place atomically (:mod:`ehbench.store`). Seeds derive
 from the run id, so results do not depend on order, on -j or on the backend. After a
-completed run the sampled groups are analysed into ``/analysis`` (:mod:`ehbench.gsa`).
+completed run the sampled groups are analysed into ``/analysis`` (:mod:`ehbench.analysis.gsa`).
 """
 
 from __future__ import annotations
@@ -36,15 +36,15 @@ import joblib
 from threadpoolctl import threadpool_limits
 
 from ehbench import __version__, store
-from ehbench.backends import DaskPool, loky_stream, open_pool
-from ehbench.case import Case
-from ehbench.evaluate import evaluate
-from ehbench.metrics import ALL_METRIC_KEYS
+from ehbench.study.backends import DaskPool, loky_stream, open_pool
+from ehbench.sim.case import Case
+from ehbench.sim.evaluate import evaluate
+from ehbench.sim.metrics import ALL_METRIC_KEYS
 from ehbench.store import Journal, ResultsError, RunResult, TraceOptions
 
 if TYPE_CHECKING:  # the spec side (pint, yaml) is not imported by the workers
-    from ehbench.spec import Spec
-    from ehbench.study import StudyCase
+    from ehbench.study.spec import Spec
+    from ehbench.study.groups import StudyCase
 
 #: Rough kernel cost for the auto choices [s per RK4 substep; s per reference-integrator
 #: sample], measured on the two-core development machine.
@@ -70,7 +70,7 @@ class RunOptions:
     traces: TraceOptions = TraceOptions()
     chunk_size: int = 0  # cases per task; 0: auto
     commit_every: float = 120.0  # [s] between commits while running; the journal is kept anyway
-    backend: str = "loky"  # loky | dask (ehbench.backends)
+    backend: str = "loky"  # loky | dask (ehbench.study.backends)
     scheduler: str = ""  # dask: a scheduler address; '' starts a local cluster
 
 
@@ -379,7 +379,7 @@ def run_study(
     spec: Spec, out: Path, options: RunOptions = RunOptions(), progress: Progress | None = None
 ) -> RunSummary:
     """Run every case of the spec that the output does not hold yet; see the module doc."""
-    from ehbench.study import expand, unique_cases
+    from ehbench.study.groups import expand, unique_cases
 
     listed = expand(spec)
     unique = unique_cases(listed)
@@ -400,12 +400,12 @@ def run_study(
 
 
 def _analyse(spec: Spec, out: Path) -> None:
-    """Store the analysis of the spec's sampled groups that is missing or stale (ehbench.gsa)."""
-    from ehbench.study import parse_groups
+    """Store the analysis of the spec's sampled groups that is missing or stale (ehbench.analysis.gsa)."""
+    from ehbench.study.groups import parse_groups
 
     designs = [g.design for g in parse_groups(spec) if g.design is not None]
     if designs:
-        from ehbench import gsa
+        from ehbench.analysis import gsa
 
         gsa.refresh(out, designs)
 
@@ -660,7 +660,7 @@ def print_cases(spec: Spec, cases: Sequence[StudyCase]) -> None:
     """``ehbench validate``: the number of cases and a table of them."""
     from rich.table import Table
 
-    from ehbench.study import unique_cases
+    from ehbench.study.groups import unique_cases
 
     studies = list(dict.fromkeys(c.study for c in cases))
     n_unique = len(unique_cases(list(cases)))

@@ -31,10 +31,10 @@ from dataclasses import dataclass
 from functools import cache
 from typing import Any
 
-from ehbench.build import SpecError, merge
-from ehbench.case import Case
+from ehbench.core.strict import SpecError, merge
+from ehbench.sim.case import Case
 from ehbench.control import CONTROLLERS
-from ehbench.spec import Spec, apply_override, build_case, with_line
+from ehbench.study.spec import Spec, apply_override, build_case, with_line
 
 MODES = ("grid", "zip", "one_at_a_time")
 GROUP_KEYS = ("description", "mode", "vary", "set", "kind")
@@ -75,7 +75,7 @@ class Group:
     axes: tuple[Axis, ...]
     fixed: tuple[tuple[str, Any], ...] = ()
     description: str = ""
-    design: Any = None  # a sampled group's ehbench.sampling.Design (None for a grid)
+    design: Any = None  # a sampled group's ehbench.study.sampling.Design (None for a grid)
 
 
 @dataclass(frozen=True)
@@ -122,7 +122,7 @@ def _parse_group(spec: Spec, name: Any, body: Any) -> Group:
     if not isinstance(body, dict):
         raise spec.error(path, f"expected a mapping with vary/mode/set, got {body!r}")
     if body.get("kind", "grid") != "grid":  # monte_carlo, sensitivity (or a bad kind)
-        from ehbench.sampling import parse_sampled_group
+        from ehbench.study.sampling import parse_sampled_group
 
         return parse_sampled_group(spec, name, body)
     unknown = [k for k in body if k not in GROUP_KEYS]

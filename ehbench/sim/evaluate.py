@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ehbench.case import Case
-from ehbench.metrics import run_metrics
-from ehbench.simulate import CHANNELS, Trajectory, simulate
+from ehbench.sim.case import Case
+from ehbench.sim.metrics import run_metrics
+from ehbench.sim.simulate import CHANNELS, Trajectory, simulate
 
 
 def trajectory_metrics(traj: Trajectory) -> dict[str, float]:

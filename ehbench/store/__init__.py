@@ -44,8 +44,8 @@ import h5py
 import numpy as np
 from h5py import h5a, h5d, h5g, h5p, h5s, h5t
 
-from ehbench.metrics import ALL_METRIC_KEYS
-from ehbench.simulate import CHANNELS
+from ehbench.sim.metrics import ALL_METRIC_KEYS
+from ehbench.sim.simulate import CHANNELS
 
 FORMAT = "ehbench-results"
 FORMAT_VERSION = 1
@@ -403,7 +403,7 @@ class Listing:
 
 
 def listing(sc: Any) -> Listing:
-    """A :class:`Listing` from a :class:`ehbench.study.StudyCase`."""
+    """A :class:`Listing` from a :class:`ehbench.study.groups.StudyCase`."""
     case = json.dumps(sc.case.to_dict(), sort_keys=True, default=list)
     return Listing(
         sc.study,
