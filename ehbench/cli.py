@@ -24,7 +24,6 @@ app = typer.Typer(
 )
 
 
-
 @app.callback()
 def _root() -> None:
     """Simulated electrohydraulic force-control rig: run, study, report, regress."""
@@ -118,9 +117,9 @@ def validate(
     set_: SetOpt = None,
 ) -> None:
     """Check a spec strictly and list its cases: how many, and a table of them."""
+    from ehbench.study.groups import expand
     from ehbench.study.runner import print_cases
     from ehbench.study.spec import load_spec
-    from ehbench.study.groups import expand
 
     try:
         loaded = load_spec(spec, set_ or [])
@@ -172,10 +171,10 @@ def run(
     """Run a study: every case not yet in the results file, on all cores; resumable."""
     import signal
 
+    from ehbench.store import ResultsError, TraceOptions
     from ehbench.study.backends import BackendError, check
     from ehbench.study.runner import RichProgress, RunError, RunOptions, print_summary, run_study
     from ehbench.study.spec import load_spec
-    from ehbench.store import ResultsError, TraceOptions
 
     try:
         loaded = load_spec(spec, set_ or [])
@@ -209,12 +208,18 @@ def run(
 
 @app.command()
 def analyse(
-    results: Annotated[Path, typer.Argument(help="Results file (HDF5) of a study with "
-                                            "sampled groups.")],  # fmt: skip
-    study: Annotated[list[str] | None, typer.Option("--study", help="Only this sampled study "
-                     "(repeatable).")] = None,  # fmt: skip
-    metric: Annotated[list[str] | None, typer.Option("--metric", help="Analyse this metric "
-                      "(repeatable) instead of the group's metrics.")] = None,  # fmt: skip
+    results: Annotated[
+        Path, typer.Argument(help="Results file (HDF5) of a study with sampled groups.")
+    ],  # fmt: skip
+    study: Annotated[
+        list[str] | None, typer.Option("--study", help="Only this sampled study (repeatable).")
+    ] = None,  # fmt: skip
+    metric: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--metric", help="Analyse this metric (repeatable) instead of the group's metrics."
+        ),
+    ] = None,  # fmt: skip
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Morris / Sobol indices and Monte Carlo summaries of the sampled studies, from the stored
@@ -243,8 +248,8 @@ def metrics(
     study: Annotated[str | None, typer.Option("--study", help="Only this study.")] = None,
 ) -> None:
     """Print the metrics of a results file (a table, or JSON / CSV / Markdown)."""
-    from ehbench.study.runner import print_metrics
     from ehbench.store import ResultsError
+    from ehbench.study.runner import print_metrics
 
     chosen = [name for name, on in (("json", as_json), ("csv", as_csv), ("md", as_md)) if on]
     if len(chosen) > 1:
@@ -258,8 +263,8 @@ def metrics(
 @app.command()
 def show(results: Annotated[Path, typer.Argument(help="Results file (HDF5).")]) -> None:
     """What a results file holds: studies, counts by status, provenance."""
-    from ehbench.study.runner import print_show
     from ehbench.store import ResultsError
+    from ehbench.study.runner import print_show
 
     try:
         print_show(results)
@@ -270,12 +275,17 @@ def show(results: Annotated[Path, typer.Argument(help="Results file (HDF5).")]) 
 @app.command()
 def report(
     results: Annotated[Path, typer.Argument(help="Results file (HDF5).")],
-    out: Annotated[Path | None, typer.Option("-o", "--out", help="Output directory [default: "
-                                             "reports/<spec name>/].")] = None,  # fmt: skip
+    out: Annotated[
+        Path | None,
+        typer.Option("-o", "--out", help="Output directory [default: reports/<spec name>/]."),
+    ] = None,  # fmt: skip
     quiet: Annotated[bool, typer.Option("-q", "--quiet", help="No progress lines.")] = False,
-    history: Annotated[Path | None, typer.Option(
-        "--history", help="Add the trend figure of this nightly metrics history (JSON lines)."
-    )] = None,  # fmt: skip
+    history: Annotated[
+        Path | None,
+        typer.Option(
+            "--history", help="Add the trend figure of this nightly metrics history (JSON lines)."
+        ),
+    ] = None,  # fmt: skip
 ) -> None:
     """Figures (Figs 4-8, sensitivity), metric tables, the claims table and index.html from a
     results file; reads the file only, never simulates (docs/report.md)."""
@@ -308,12 +318,22 @@ def regress(
     baseline: BaselineOpt,
     as_md: Annotated[bool, typer.Option("--md", help="Markdown output.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="JSON output.")] = False,
-    show_all: Annotated[bool, typer.Option("--all", help="Every comparison, not only the "
-                                           "failures.")] = False,  # fmt: skip
-    history: Annotated[Path | None, typer.Option("--history", help="Append a line (date, "
-                       "commit, verdict, headline metrics) to this history.")] = None,  # fmt: skip
-    trend: Annotated[Path | None, typer.Option("--trend", help="Draw the history's trend "
-                     "figure here (PNG and SVG); needs --history.")] = None,  # fmt: skip
+    show_all: Annotated[
+        bool, typer.Option("--all", help="Every comparison, not only the failures.")
+    ] = False,  # fmt: skip
+    history: Annotated[
+        Path | None,
+        typer.Option(
+            "--history",
+            help="Append a line (date, commit, verdict, headline metrics) to this history.",
+        ),
+    ] = None,  # fmt: skip
+    trend: Annotated[
+        Path | None,
+        typer.Option(
+            "--trend", help="Draw the history's trend figure here (PNG and SVG); needs --history."
+        ),
+    ] = None,  # fmt: skip
 ) -> None:
     """Compare results with a baseline: exit 0 pass, 1 regression, 2 error (docs/regression.md)."""
     from ehbench.analysis.history import HistoryError, record
@@ -361,10 +381,16 @@ def baseline_update(
 @app.command()
 def identify(
     spec: Annotated[Path, typer.Argument(help="Identification spec (experiments/identify.yaml).")],
-    out: Annotated[Path | None, typer.Option("-o", "--out", help="Parameter file (YAML) "
-                                             "[default: results/<name>.model.yaml]; the table "
-                                             "(.md, .json) and residuals (.npz) go beside it.")
-                   ] = None,  # fmt: skip
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            "-o",
+            "--out",
+            help="Parameter file (YAML) "
+            "[default: results/<name>.model.yaml]; the table "
+            "(.md, .json) and residuals (.npz) go beside it.",
+        ),
+    ] = None,  # fmt: skip
     set_: SetOpt = None,
 ) -> None:
     """Grey-box identification of beta_e, Cv and C_L from position chirps (paper appendix)."""

@@ -35,6 +35,7 @@ import h5py
 import numpy as np
 
 from ehbench import __version__, store
+from ehbench.core.errors import EhbenchError
 from ehbench.store import RunRecord
 
 if TYPE_CHECKING:  # the report reads analyses without the spec side (pint, yaml, SALib)
@@ -60,7 +61,7 @@ def _plain(a: Any) -> Any:
     return [_plain(x) for x in arr]
 
 
-class GsaError(ValueError):
+class GsaError(EhbenchError, ValueError):
     """A study that cannot be analysed as its design says (the file does not match it)."""
 
 

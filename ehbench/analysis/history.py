@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from ehbench.analysis.regress import Comparison, Run, decode_float, encode_float, status_class
+from ehbench.core.errors import EhbenchError
 
 #: headline metrics of the nominal run: key -> (title, unit, scale to the plotted unit)
 HEADLINE: Mapping[str, tuple[str, str, float]] = {
@@ -33,7 +34,7 @@ HEADLINE: Mapping[str, tuple[str, str, float]] = {
 DOWN = "_down"  #: suffix of the removal-step metrics, drawn dashed next to the application
 
 
-class HistoryError(ValueError):
+class HistoryError(EhbenchError, ValueError):
     """A history file that cannot be read (the message names the line)."""
 
 

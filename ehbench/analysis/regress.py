@@ -28,8 +28,9 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from ehbench.sim.metrics import ALL_METRIC_KEYS
+from ehbench.core.errors import EhbenchError
 from ehbench.core.fields import check_bounds, fld
+from ehbench.sim.metrics import ALL_METRIC_KEYS
 
 FORMAT = "ehbench-baseline"
 FORMAT_VERSION = 1
@@ -55,7 +56,7 @@ _NONFINITE = {"NaN": math.nan, "Infinity": math.inf, "-Infinity": -math.inf}
 _TOL_KEYS = ("abs", "rel")
 
 
-class BaselineError(ValueError):
+class BaselineError(EhbenchError, ValueError):
     """A baseline file that is missing or malformed (the message names the key path)."""
 
 

@@ -47,7 +47,9 @@ CONTROLLERS: dict[str, ControllerEntry] = {
         dispatch.ID_NLC_LF, nlc_lf.NLCLFParams, nlc_lf.pack, nlc_lf.initial_state
     ),
     "position_pi": ControllerEntry(
-        dispatch.ID_POSITION_PI, position_pi.PositionPIParams, position_pi.pack,
+        dispatch.ID_POSITION_PI,
+        position_pi.PositionPIParams,
+        position_pi.pack,
         position_pi.initial_state,
     ),
 }

@@ -62,8 +62,8 @@ from ehbench.control.model import (
     PlantModel,
     pack_model,
 )
-from ehbench.rig.signals import Y_FD, Y_PB, Y_PT, Y_TS, Y_V, Y_X
 from ehbench.core.fields import check_bounds, fld
+from ehbench.rig.signals import Y_FD, Y_PB, Y_PT, Y_TS, Y_V, Y_X
 
 DESIGNS = ("poles", "lqr")
 N_AUG = 5

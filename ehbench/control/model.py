@@ -18,8 +18,9 @@ class PlantModel:
     """Plant values the model-based controllers use (SI)."""
 
     beta_e: float = fld(850e6, "Pa", "effective bulk modulus (Table A.1)", lo=0.0, lo_open=True)
-    Cv: float = fld(2.75e-6, CV_UNIT, "single valve coefficient (mean of Table A.1)", lo=0.0,
-                    lo_open=True)
+    Cv: float = fld(
+        2.75e-6, CV_UNIT, "single valve coefficient (mean of Table A.1)", lo=0.0, lo_open=True
+    )
     C_L: float = fld(5e-13, "m^3/(s*Pa)", "internal leakage coefficient (Table A.1)")
     p_S: float = fld(20.7e6, "Pa", "supply pressure at the valve", lo=0.0, lo_open=True)
     p_R: float = fld(0.3e6, "Pa", "return pressure at the valve", lo=0.0)

@@ -30,8 +30,8 @@ from ehbench.control.model import (
     PlantModel,
     pack_model,
 )  # fmt: skip
-from ehbench.rig.signals import Y_DFD, Y_FD, Y_PB, Y_PT, Y_V, Y_X
 from ehbench.core.fields import check_bounds, fld
+from ehbench.rig.signals import Y_DFD, Y_FD, Y_PB, Y_PT, Y_V, Y_X
 
 C_KO = N_MODEL  # index of k_o in the packed vector
 N_STATE = 1  # previous sign of i_v

@@ -57,8 +57,8 @@ from ehbench.control.model import (
     pack_model,
 )  # fmt: skip
 from ehbench.control.nlc import linearising_current
-from ehbench.rig.signals import Y_DFD, Y_FD, Y_FL, Y_PB, Y_PT, Y_TS, Y_V
 from ehbench.core.fields import check_bounds, fld
+from ehbench.rig.signals import Y_DFD, Y_FD, Y_FL, Y_PB, Y_PT, Y_TS, Y_V
 
 ACCELS = ("lvdt", "newton")
 C_KL, C_VEPS, C_TAUF, C_G, C_NEWTON = range(N_MODEL, N_MODEL + 5)

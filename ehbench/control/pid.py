@@ -30,8 +30,8 @@ import numpy as np
 from numba import njit
 
 from ehbench.control.model import M_AB, M_AT, M_IOFF, M_IRATED, N_MODEL, PlantModel, pack_model
-from ehbench.rig.signals import Y_FD, Y_PB, Y_PT, Y_TS
 from ehbench.core.fields import check_bounds, fld
+from ehbench.rig.signals import Y_FD, Y_PB, Y_PT, Y_TS
 
 # packed parameters after the model head
 C_KP, C_KI, C_KD, C_TAUD = range(N_MODEL, N_MODEL + 4)

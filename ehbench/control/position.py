@@ -26,9 +26,9 @@ from dataclasses import MISSING, dataclass
 import numpy as np
 from numba import njit
 
-from ehbench.rig.signals import Y_DFD, Y_FD, Y_TS, Y_X
 from ehbench.core.fields import check_bounds, fld
 from ehbench.reference import Chirp, StepEvent
+from ehbench.rig.signals import Y_DFD, Y_FD, Y_TS, Y_X
 
 # packed parameter vector
 (C_KP, C_KI, C_KFF, C_IMAX) = range(4)

@@ -28,8 +28,8 @@ from numba import njit
 
 from ehbench.control.model import M_AB, M_AT, M_IOFF, M_IRATED, N_MODEL, PlantModel, pack_model
 from ehbench.control.nlc import f_F, linearising_current
-from ehbench.rig.signals import Y_DFD, Y_FD, Y_PB, Y_PT, Y_V, Y_X
 from ehbench.core.fields import check_bounds, fld
+from ehbench.rig.signals import Y_DFD, Y_FD, Y_PB, Y_PT, Y_V, Y_X
 
 GAINS = ("given", "bounds")
 C_PHI, C_K, C_BOUNDS, C_DG, C_DF, C_ETA = range(N_MODEL, N_MODEL + 6)

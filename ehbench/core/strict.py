@@ -13,10 +13,11 @@ import typing
 from functools import cache
 from typing import Any
 
+from ehbench.core.errors import EhbenchError
 from ehbench.core.units import to_si
 
 
-class SpecError(ValueError):
+class SpecError(EhbenchError, ValueError):
     """A bad spec or override: the message names the key path and what was expected."""
 
 

@@ -27,8 +27,9 @@ def to_si(value: Any, unit: str) -> float:
     """A number (SI already) or quantity string converted to ``unit`` [SI]; raises
     ``ValueError`` with a short reason."""
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
-        raise ValueError(f"expected a number or a quantity string in [{unit or '-'}], "
-                         f"got {value!r}")
+        raise ValueError(
+            f"expected a number or a quantity string in [{unit or '-'}], got {value!r}"
+        )
     if not isinstance(value, str):
         return float(value)
     try:

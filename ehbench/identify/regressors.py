@@ -22,8 +22,8 @@ import numpy as np
 from scipy.linalg import expm
 from scipy.signal import butter, lfilter, sosfiltfilt, ss2tf
 
-from ehbench.sim.case import Case
 from ehbench.identify.schema import Analysis, Known
+from ehbench.sim.case import Case
 
 Spool = tuple[np.ndarray, np.ndarray, np.ndarray]  # x_v at interval start, end, mean [A]
 

@@ -15,12 +15,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ehbench.core.strict import SpecError, merge
-from ehbench.sim.case import Case, SimSettings
 from ehbench.control.model import PlantModel
 from ehbench.control.position import PositionChirp, PositionPIParams
 from ehbench.core.fields import check_bounds, fld
+from ehbench.core.strict import SpecError, merge
 from ehbench.rig.params import RigParams
+from ehbench.sim.case import Case, SimSettings
 
 TOP_KEYS = ("name", "description", "rig", "controller", "chirps", "experiment", "sim",
             "known", "analysis")  # fmt: skip

@@ -25,8 +25,8 @@ matplotlib.use("Agg")  # before anything draws; the report never needs a display
 import numpy as np  # noqa: E402
 
 from ehbench import store  # noqa: E402
-from ehbench.reference import REFERENCES, StepEvent  # noqa: E402
 from ehbench.analysis import claims as cl  # noqa: E402
+from ehbench.reference import REFERENCES, StepEvent  # noqa: E402
 from ehbench.report import figures as fg  # noqa: E402
 from ehbench.report import html, tables  # noqa: E402
 from ehbench.store import RunRecord  # noqa: E402
@@ -482,7 +482,9 @@ def plan(
         parsed = cl.parse_set(name)
         if parsed is not None and parsed[0] in special:
             continue
-        if len(recs) > MAX_GROUP_RUNS:  # a sampled study: its analysis figure (ehbench.analysis.gsa)
+        if (
+            len(recs) > MAX_GROUP_RUNS
+        ):  # a sampled study: its analysis figure (ehbench.analysis.gsa)
             notes.append(f"group {name}: {len(recs)} runs, too many to draw as transients")
             continue
         s = FigureSpec(

@@ -167,8 +167,9 @@ def rhs(x: np.ndarray, i_in: float, p: np.ndarray, dx: np.ndarray) -> None:
 
 
 @njit(cache=True)
-def rk4_interval(x: np.ndarray, i_in: float, p: np.ndarray, dt: float, n: int,
-                 work: np.ndarray) -> None:
+def rk4_interval(
+    x: np.ndarray, i_in: float, p: np.ndarray, dt: float, n: int, work: np.ndarray
+) -> None:
     """Advance x in place over dt with n fixed RK4 steps, the current held (ZOH).
 
     ``work`` is caller-owned scratch of shape (5, len(x)), so the hot loop allocates nothing.

@@ -67,6 +67,7 @@ PAPER_SOURCES: dict[str, tuple[str, str]] = {
     "sensors.F_noise": (TYPICAL, "no load cell on the rig; used by the load-force NLC only"),
 }
 
+
 def paper() -> RigParams:
     """The paper's fatigue-testing rig (see :data:`PAPER_SOURCES` for every value)."""
     return RigParams(supply=Supply(lines=True))

@@ -13,9 +13,9 @@ import math
 import numpy as np
 from numba import njit
 
-from ehbench.rig.signals import Y_FL, Y_PB, Y_PT, Y_V, Y_X
 from ehbench.rig.model import X_PB, X_PT, X_VP, X_XP, X_Z, specimen_force
 from ehbench.rig.params import Sensors
+from ehbench.rig.signals import Y_FL, Y_PB, Y_PT, Y_V, Y_X
 
 (S_PNOISE, S_PQUANT, S_XNOISE, S_XQUANT, S_ALPHA, S_FILTER, S_TRUEV, S_FNOISE) = range(8)
 # measurement memory: filtered position, previous filtered position
@@ -53,8 +53,9 @@ def initial_io(x0: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def measure(x: np.ndarray, sens: np.ndarray, p: np.ndarray, io: np.ndarray, Ts: float,
-            y: np.ndarray) -> None:
+def measure(
+    x: np.ndarray, sens: np.ndarray, p: np.ndarray, io: np.ndarray, Ts: float, y: np.ndarray
+) -> None:
     """Fill the measured part of y from the true state x; advance the LVDT filter in io."""
     y[Y_PB] = _noisy(x[X_PB], sens[S_PNOISE], sens[S_PQUANT])
     y[Y_PT] = _noisy(x[X_PT], sens[S_PNOISE], sens[S_PQUANT])

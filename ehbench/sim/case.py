@@ -23,12 +23,19 @@ class SimSettings:
     duration: float = fld(1.0, "s", "simulated time", lo=0.0, lo_open=True)
     substeps: int = fld(10, "", "RK4 steps per sample", lo=1)
     integrator: str = fld("rk4", "", "'rk4' (compiled) or 'reference' (scipy solve_ivp)")
-    delay: float = fld(0.0, "", "computation delay [samples]: the command computed at t_k acts "
-                       "from t_k + delay Ts (0: at once, 1: a full sample late)", lo=0, hi=1)
+    delay: float = fld(
+        0.0,
+        "",
+        "computation delay [samples]: the command computed at t_k acts "
+        "from t_k + delay Ts (0: at once, 1: a full sample late)",
+        lo=0,
+        hi=1,
+    )
     seed: int = fld(-1, "", "sensor-noise seed; -1 derives it from the run id")
     rtol: float = fld(1e-9, "", "reference integrator relative tolerance", lo=0.0, lo_open=True)
-    atol_scale: float = fld(1e-9, "", "reference integrator absolute tolerance, x state scale",
-                            lo=0.0, lo_open=True)
+    atol_scale: float = fld(
+        1e-9, "", "reference integrator absolute tolerance, x state scale", lo=0.0, lo_open=True
+    )
 
     def __post_init__(self) -> None:
         check_bounds(self)

@@ -40,6 +40,17 @@ METRIC_KEYS: tuple[str, ...] = (
 )
 ALL_METRIC_KEYS: tuple[str, ...] = METRIC_KEYS + tuple(f"{k}_down" for k in METRIC_KEYS)
 
+#: The headline metrics, the one list that terminal tables and the nightly history show:
+#: key -> (title, unit shown, scale from the key's unit to the unit shown).
+HEADLINE: dict[str, tuple[str, str, float]] = {
+    "overshoot_pct": ("overshoot", "%", 1.0),
+    "rise_time_s": ("rise time 10-90 %", "ms", 1e3),
+    "settling_time_s": ("settling time 2 %", "ms", 1e3),
+    "steady_state_error_N": ("steady-state error", "N", 1.0),
+    "peak_current_mA": ("peak current", "mA", 1.0),
+    "max_travel_mm": ("max travel", "mm", 1.0),
+}
+
 RISE_LIMITS = (0.1, 0.9)  #: rise time from 10 % to 90 % of the step [-]
 SETTLING_BAND = 0.02  #: settling band, fraction of |F_to - F_from| [-]
 OSCILLATION_DEAD_BAND = 0.005  #: excursions smaller than this fraction of the step are noise

@@ -17,12 +17,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from ehbench.sim.case import Case
 from ehbench.control import CONTROLLERS, DesignContext
 from ehbench.control.dispatch import control_step
-from ehbench.rig.signals import N_SIGNALS, Y_DFD, Y_FD, Y_PB, Y_PT, Y_T, Y_TS, Y_V, Y_X
 from ehbench.rig import model as m
 from ehbench.rig.sensors import initial_io, measure, pack_sensors
+from ehbench.rig.signals import N_SIGNALS, Y_DFD, Y_FD, Y_PB, Y_PT, Y_T, Y_TS, Y_V, Y_X
+from ehbench.sim.case import Case
 
 STATUS = {0: "ok", 1: "unstable: non-finite state", 2: "unstable: pressure outside [0, 1.5 p_S]",
           3: "unstable: piston at an end stop"}  # fmt: skip
@@ -74,10 +74,23 @@ def _state_status(x: np.ndarray, p: np.ndarray) -> int:
 
 
 @njit(cache=True)
-def sample_io(k: int, x: np.ndarray, p: np.ndarray, sens: np.ndarray, io: np.ndarray,
-              kind: int, cp: np.ndarray, cs: np.ndarray, y: np.ndarray, fd: np.ndarray,
-              dfd: np.ndarray, Ts: float, delay: float, prev: np.ndarray,
-              out: np.ndarray) -> int:
+def sample_io(
+    k: int,
+    x: np.ndarray,
+    p: np.ndarray,
+    sens: np.ndarray,
+    io: np.ndarray,
+    kind: int,
+    cp: np.ndarray,
+    cs: np.ndarray,
+    y: np.ndarray,
+    fd: np.ndarray,
+    dfd: np.ndarray,
+    Ts: float,
+    delay: float,
+    prev: np.ndarray,
+    out: np.ndarray,
+) -> int:
     """Record sample k, run sensors and controller; returns the status (0 ok). The current in
     force at t_k is left in ``prev[1]`` (the previous command when delay > 0), the new command
     in ``prev[0]``."""
@@ -97,8 +110,9 @@ def sample_io(k: int, x: np.ndarray, p: np.ndarray, sens: np.ndarray, io: np.nda
 
 
 @njit(cache=True)
-def _record(k: int, x: np.ndarray, p: np.ndarray, y: np.ndarray, i_cmd: float, i_app: float,
-            out: np.ndarray) -> None:
+def _record(
+    k: int, x: np.ndarray, p: np.ndarray, y: np.ndarray, i_cmd: float, i_app: float, out: np.ndarray
+) -> None:
     out[k, C_T] = y[Y_T]
     out[k, C_F] = p[m.P_AB] * x[m.X_PB] - p[m.P_AT] * x[m.X_PT]
     out[k, C_FM] = p[m.P_AB] * y[Y_PB] - p[m.P_AT] * y[Y_PT]
@@ -124,8 +138,15 @@ def _seed(seed: int) -> None:
 
 
 @njit(cache=True)
-def _advance(x: np.ndarray, prev: np.ndarray, p: np.ndarray, Ts: float, nsub: int,
-             delay: float, work: np.ndarray) -> None:
+def _advance(
+    x: np.ndarray,
+    prev: np.ndarray,
+    p: np.ndarray,
+    Ts: float,
+    nsub: int,
+    delay: float,
+    work: np.ndarray,
+) -> None:
     """Integrate one sample: prev[1] over the computation delay, then prev[0] (ZOH)."""
     if delay <= 0.0:
         m.rk4_interval(x, prev[0], p, Ts, nsub, work)
@@ -138,9 +159,22 @@ def _advance(x: np.ndarray, prev: np.ndarray, p: np.ndarray, Ts: float, nsub: in
 
 
 @njit(cache=True)
-def closed_loop(x: np.ndarray, p: np.ndarray, sens: np.ndarray, io: np.ndarray, kind: int,
-                cp: np.ndarray, cs: np.ndarray, fd: np.ndarray, dfd: np.ndarray, Ts: float,
-                nsub: int, delay: float, seed: int, out: np.ndarray) -> tuple:
+def closed_loop(
+    x: np.ndarray,
+    p: np.ndarray,
+    sens: np.ndarray,
+    io: np.ndarray,
+    kind: int,
+    cp: np.ndarray,
+    cs: np.ndarray,
+    fd: np.ndarray,
+    dfd: np.ndarray,
+    Ts: float,
+    nsub: int,
+    delay: float,
+    seed: int,
+    out: np.ndarray,
+) -> tuple:
     """The compiled loop over all samples; returns (status, samples recorded)."""
     np.random.seed(seed)
     y = np.zeros(N_SIGNALS)

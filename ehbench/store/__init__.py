@@ -44,6 +44,7 @@ import h5py
 import numpy as np
 from h5py import h5a, h5d, h5g, h5p, h5s, h5t
 
+from ehbench.core.errors import EhbenchError
 from ehbench.sim.metrics import ALL_METRIC_KEYS
 from ehbench.sim.simulate import CHANNELS
 
@@ -62,7 +63,7 @@ _MAGIC = b"EHJ1"
 _FRAME = struct.Struct("<4sIII")  # magic, meta length, payload length, crc32
 
 
-class ResultsError(ValueError):
+class ResultsError(EhbenchError, ValueError):
     """A results file that is missing, not ours, in use, or asked for something it lacks."""
 
 

@@ -32,12 +32,14 @@ from typing import Any
 
 import joblib
 
+from ehbench.core.errors import EhbenchError
+
 BACKENDS = ("loky", "dask")
 CONNECT_TIMEOUT_S = 20.0  #: waiting for a scheduler, or for the first worker [s]
 _INSTALL = "pip install 'ehbench[dask]'"
 
 
-class BackendError(RuntimeError):
+class BackendError(EhbenchError, RuntimeError):
     """A backend that cannot be used: not installed, no scheduler, workers that differ."""
 
 

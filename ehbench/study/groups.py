@@ -31,9 +31,9 @@ from dataclasses import dataclass
 from functools import cache
 from typing import Any
 
+from ehbench.control import CONTROLLERS
 from ehbench.core.strict import SpecError, merge
 from ehbench.sim.case import Case
-from ehbench.control import CONTROLLERS
 from ehbench.study.spec import Spec, apply_override, build_case, with_line
 
 MODES = ("grid", "zip", "one_at_a_time")

@@ -36,15 +36,16 @@ import joblib
 from threadpoolctl import threadpool_limits
 
 from ehbench import __version__, store
-from ehbench.study.backends import DaskPool, loky_stream, open_pool
+from ehbench.core.errors import EhbenchError
 from ehbench.sim.case import Case
 from ehbench.sim.evaluate import evaluate
 from ehbench.sim.metrics import ALL_METRIC_KEYS
 from ehbench.store import Journal, ResultsError, RunResult, TraceOptions
+from ehbench.study.backends import DaskPool, loky_stream, open_pool
 
 if TYPE_CHECKING:  # the spec side (pint, yaml) is not imported by the workers
-    from ehbench.study.spec import Spec
     from ehbench.study.groups import StudyCase
+    from ehbench.study.spec import Spec
 
 #: Rough kernel cost for the auto choices [s per RK4 substep; s per reference-integrator
 #: sample], measured on the two-core development machine.
@@ -56,8 +57,10 @@ TASKS_PER_WORKER = 4  #: at least this many tasks per worker, for balance at the
 PACKAGES = ("numpy", "scipy", "numba", "h5py", "joblib", "pint", "PyYAML", "rich", "typer")
 
 
-class RunError(RuntimeError):
+class RunError(EhbenchError, RuntimeError):
     """The run could not go on (a worker process died, ...); finished runs are committed."""
+
+    exit_code = 1
 
 
 @dataclass(frozen=True)

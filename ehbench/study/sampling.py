@@ -27,8 +27,8 @@ from typing import Any
 import numpy as np
 
 from ehbench.core.strict import SpecError, merge
+from ehbench.core.units import to_si
 from ehbench.sim.metrics import ALL_METRIC_KEYS
-from ehbench.study.spec import Spec
 from ehbench.study.groups import (
     STRUCTURAL,
     Axis,
@@ -41,7 +41,7 @@ from ehbench.study.groups import (
     _parse_set,
     parse_controllers,
 )
-from ehbench.core.units import to_si
+from ehbench.study.spec import Spec
 
 SAMPLED_KINDS = ("monte_carlo", "sensitivity")
 GROUP_KINDS = ("grid", *SAMPLED_KINDS)

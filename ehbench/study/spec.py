@@ -18,12 +18,12 @@ from typing import Any
 
 import yaml
 
-from ehbench.core.strict import SpecError, merge
-from ehbench.sim.case import Case, SimSettings
 from ehbench.control import CONTROLLERS
 from ehbench.control.model import PlantModel
+from ehbench.core.strict import SpecError, merge
 from ehbench.reference import REFERENCES
 from ehbench.rig.presets import PRESETS
+from ehbench.sim.case import Case, SimSettings
 
 TOP_KEYS = (
     "name", "description", "rig", "controller", "reference", "sim", "controllers", "groups",

@@ -67,16 +67,16 @@ import numpy as np
 import yaml
 from scipy.optimize import minimize
 
-from ehbench.core.strict import SpecError
-from ehbench.sim.case import Case
 from ehbench.control import DesignContext
 from ehbench.control.linearise import operating_force, operating_point
 from ehbench.control.lsfi import LSFIParams, design_model, hydraulic_pair
 from ehbench.control.model import PlantModel, pack_model
 from ehbench.control.nlc import g_F
 from ehbench.control.pid import PIDParams
-from ehbench.sim.metrics import step_metrics, window_bounds
 from ehbench.core.fields import check_bounds, fld
+from ehbench.core.strict import SpecError
+from ehbench.sim.case import Case
+from ehbench.sim.metrics import step_metrics, window_bounds
 from ehbench.sim.simulate import Trajectory, simulate
 
 KIND_OF = {PIDParams: "pid", LSFIParams: "lsfi"}
