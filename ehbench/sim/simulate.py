@@ -12,8 +12,6 @@ over [t_k, t_k + delay Ts), the new one from then to t_k+1; delay 1 is one full 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 from numba import njit
 
@@ -23,41 +21,30 @@ from ehbench.rig import model as m
 from ehbench.rig.sensors import initial_io, measure, pack_sensors
 from ehbench.rig.signals import N_SIGNALS, Y_DFD, Y_FD, Y_PB, Y_PT, Y_T, Y_TS, Y_V, Y_X
 from ehbench.sim.case import Case
+from ehbench.sim.trajectory import (  # noqa: F401  (re-exported: the old home)
+    C_F,
+    C_FD,
+    C_FL,
+    C_FM,
+    C_I,
+    C_ICMD,
+    C_PB,
+    C_PRV,
+    C_PSV,
+    C_PT,
+    C_T,
+    C_VM,
+    C_VP,
+    C_XM,
+    C_XP,
+    C_XV,
+    CHANNELS,
+    N_CH,
+    Trajectory,
+)
 
 STATUS = {0: "ok", 1: "unstable: non-finite state", 2: "unstable: pressure outside [0, 1.5 p_S]",
           3: "unstable: piston at an end stop"}  # fmt: skip
-
-CHANNELS = (
-    "t", "F", "F_m", "F_d", "i_cmd", "i", "x_p", "v_p", "p_b", "p_t", "x_v", "p_Sv", "p_Rv",
-    "F_L", "x_m", "v_m",
-)  # fmt: skip
-(C_T, C_F, C_FM, C_FD, C_ICMD, C_I, C_XP, C_VP, C_PB, C_PT, C_XV, C_PSV, C_PRV, C_FL, C_XM,
- C_VM) = range(len(CHANNELS))  # fmt: skip
-N_CH = len(CHANNELS)
-
-
-@dataclass(frozen=True)
-class Trajectory:
-    """Sampled result of one run: ``data[k, j]`` is channel ``CHANNELS[j]`` at sample k.
-
-    Channels (SI): t [s]; F true pressure force A_b p_b - A_t p_t [N]; F_m the same from the
-    measured pressures [N]; F_d reference [N]; i_cmd commanded and i applied current [A];
-    x_p [m], v_p [m/s], p_b, p_t [Pa]; x_v spool [A equiv.]; p_Sv, p_Rv valve-port supply and
-    return [Pa]; F_L specimen force [N]; x_m filtered LVDT [m]; v_m its derivative [m/s].
-    A run stopped early (``status != 'ok'``) has fewer rows than planned.
-    """
-
-    data: np.ndarray
-    status: str
-    n_planned: int
-    events: tuple = field(default=())
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        return self.data[:, CHANNELS.index(name)]
-
-    @property
-    def ok(self) -> bool:
-        return self.status == "ok"
 
 
 @njit(cache=True)
