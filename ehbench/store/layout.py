@@ -1,0 +1,65 @@
+"""The HDF5 layout of a results file in one place: format, object names, trace storage
+constants, the paths of the files beside it, and the store's errors.
+
+Layout (``docs/results-format.md``)::
+
+    /                       attrs: format, format_version, spec_name, spec_text, metric_keys,
+                            provenance of the latest session (versions, git, host, times)
+    /provenance             JSON list of every session (invocation of ``ehbench run``)
+    /runs/<run_id>          one group per run: attrs status, message, case (JSON),
+                            metrics (float64, metric_keys order), info (JSON)
+    /runs/<run_id>/traces   (channels, samples) float64 or float32, chunked, shuffle+deflate;
+                            attr channels
+    /index                  one row per listed case: study, position, label, run_id,
+                            controller, params (JSON), given (JSON)
+    /metrics                one row per run: run_id, status, message, one column per metric
+    /analysis/<study>       the analysis of a sampled study (:mod:`ehbench.store.analysis_io`)
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from ehbench.core.errors import EhbenchError
+from ehbench.sim.trajectory import CHANNELS
+
+FORMAT = "ehbench-results"
+FORMAT_VERSION = 1
+LIBVER = ("v110", "latest")  # HDF5 >= 1.10 object formats: smaller and faster to create
+CORE_CHANNELS = ("F", "F_d", "i", "x_p", "p_b", "p_t", "x_v")
+ALL_CHANNELS = CHANNELS[1:]  # every channel but t (t = k Ts is rebuilt on reading)
+CHANNEL_SETS = {"core": CORE_CHANNELS, "all": ALL_CHANNELS}
+TRACE_MODES = ("full", "decimated", "none")
+DECIMATION = 5  #: every 5th sample in 'decimated' mode
+CHUNK_SAMPLES = 8192  #: samples per chunk along time
+DEFLATE_LEVEL = 1  #: zlib level; the RLE strategy suits byte-shuffled floats (fast)
+ERROR = "error"
+ANALYSIS_GROUP = "analysis"
+
+
+class ResultsError(EhbenchError, ValueError):
+    """A results file that is missing, not ours, in use, or asked for something it lacks."""
+
+
+class LockedError(ResultsError):
+    """Another ``ehbench run`` holds the output."""
+
+
+def beside(out: Path, suffix: str, hidden: bool = False) -> Path:
+    """``<out><suffix>`` (``.<out><suffix>`` if hidden) in the directory of ``out``."""
+    out = Path(out)
+    return out.with_name(f"{'.' if hidden else ''}{out.name}{suffix}")
+
+
+def journal_path(out: Path) -> Path:
+    return beside(out, ".journal")
+
+
+def lock_path(out: Path) -> Path:
+    return beside(out, ".lock")
+
+
+def as_str(value: Any) -> str:
+    """An HDF5 string (bytes or str) as str."""
+    return value.decode() if isinstance(value, bytes) else str(value)

@@ -1,0 +1,158 @@
+"""Reading a results file: the tables, a run, its case and traces, the provenance."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from ehbench.store.layout import FORMAT, FORMAT_VERSION, ResultsError, as_str
+from ehbench.store.records import RunRecord
+
+
+def open_results(path: str | Path) -> h5py.File:
+    """The results file, read-only; ResultsError if it is missing or not an ehbench file."""
+    p = Path(path)
+    if not p.is_file():
+        raise ResultsError(f"{p}: no such results file")
+    try:
+        f = h5py.File(p, "r")
+    except OSError as exc:
+        raise ResultsError(f"{p}: cannot read it as HDF5 ({exc})") from None
+    if f.attrs.get("format") != FORMAT:
+        f.close()
+        raise ResultsError(f"{p}: not an ehbench results file")
+    if int(f.attrs.get("format_version", 0)) > FORMAT_VERSION:
+        f.close()
+        raise ResultsError(
+            f"{p}: results format {f.attrs['format_version']} is newer than "
+            f"this ehbench reads ({FORMAT_VERSION})"
+        )
+    return f
+
+
+@contextlib.contextmanager
+def opened(source: str | Path | h5py.File) -> Iterator[h5py.File]:
+    """The file itself if it is open, else :func:`open_results` closed after the block."""
+    if isinstance(source, h5py.File):
+        yield source
+        return
+    with open_results(source) as f:
+        yield f
+
+
+def read_table(source: str | Path | h5py.File, study: str | None = None) -> list[RunRecord]:
+    """Every listed case (in spec order) with its status and metrics; one study if given."""
+    with opened(source) as f:
+        index, metrics = f["index"][()], f["metrics"][()]
+        keys = json.loads(f.attrs["metric_keys"])
+    by_run = {as_str(r["run_id"]): r for r in metrics}
+    out = []
+    for row in index:
+        if study is not None and as_str(row["study"]) != study:
+            continue
+        m = by_run[as_str(row["run_id"])]
+        out.append(
+            RunRecord(
+                as_str(row["run_id"]),
+                as_str(row["study"]),
+                int(row["position"]),
+                as_str(row["label"]),
+                as_str(row["controller"]),
+                json.loads(row["params"]),
+                json.loads(row["given"]),
+                as_str(m["status"]),
+                as_str(m["message"]),
+                {k: float(m[k]) for k in keys},
+            )
+        )
+    if study is not None and not out:
+        raise ResultsError(
+            f"--study {study}: not in the file (studies: {', '.join(studies(source)) or 'none'})"
+        )
+    return out
+
+
+def studies(source: str | Path | h5py.File) -> list[str]:
+    """Study (group) names in the order of the spec."""
+    with opened(source) as f:
+        names = [as_str(s) for s in f["index"]["study"]]
+    return list(dict.fromkeys(names))
+
+
+def _run(f: h5py.File, run_id: str) -> h5py.Group:
+    if run_id not in f["runs"]:
+        raise ResultsError(f"run {run_id}: not in {f.filename}")
+    return f["runs"][run_id]
+
+
+def read_run(source: str | Path | h5py.File, run_id: str) -> dict[str, Any]:
+    """status, message, metrics {key: value} and info (samples, Ts, kernel time, traces)."""
+    with opened(source) as f:
+        g = _run(f, run_id)
+        keys = json.loads(f.attrs["metric_keys"])
+        return {
+            "run_id": run_id,
+            "status": as_str(g.attrs["status"]),
+            "message": as_str(g.attrs["message"]),
+            "metrics": dict(zip(keys, map(float, g.attrs["metrics"]), strict=True)),
+            **json.loads(g.attrs["info"]),
+        }
+
+
+def read_case(source: str | Path | h5py.File, run_id: str) -> dict[str, Any]:
+    """The run's Case as the plain dict of ``Case.to_dict()`` (SI; the first listing's label)."""
+    with opened(source) as f:
+        return json.loads(_run(f, run_id).attrs["case"])
+
+
+def read_trajectory(source: str | Path | h5py.File, run_id: str) -> dict[str, np.ndarray]:
+    """The stored channels of a run by name, with ``t`` [s] rebuilt as k Ts (SI)."""
+    with opened(source) as f:
+        g = _run(f, run_id)
+        info = json.loads(g.attrs["info"])
+        if info["traces"] is None:
+            raise ResultsError(f"run {run_id}: stored without traces (--traces none)")
+        data = g["traces"][()]
+    tr = info["traces"]
+    t = np.arange(0, info["n_samples"], tr["step"]) * info["Ts"]
+    return {"t": t, **{name: data[j] for j, name in enumerate(tr["channels"])}}
+
+
+def provenance(source: str | Path | h5py.File) -> dict[str, Any]:
+    """File-level provenance: the root attributes and the list of sessions."""
+    with opened(source) as f:
+        attrs = {k: (v.item() if isinstance(v, np.generic) else v) for k, v in f.attrs.items()}
+        attrs["sessions"] = json.loads(f["provenance"][()])
+    for key in ("packages", "metric_keys", "spec_overrides"):
+        if isinstance(attrs.get(key), str):
+            attrs[key] = json.loads(attrs[key])
+    return attrs
+
+
+def inspect_output(out: Path) -> dict[str, Any] | None:
+    """Spec name, format and reusable runs {run_id: status} of an existing output, or None.
+
+    Raises ResultsError if the file exists but is not a readable ehbench results file."""
+    if not out.exists():
+        return None
+    with open_results(out) as f:
+        rows: Any = f["metrics"][()] if "metrics" in f else []
+        runs = {as_str(r["run_id"]): as_str(r["status"]) for r in rows}
+        return {
+            "spec_name": as_str(f.attrs["spec_name"]),
+            "runs": runs,
+            "metric_keys": tuple(json.loads(f.attrs["metric_keys"])),
+            "sessions": json.loads(f["provenance"][()]) if "provenance" in f else [],
+            "index": [
+                (as_str(r["study"]), as_str(r["label"]), as_str(r["run_id"]))
+                for r in f["index"][()]
+            ]
+            if "index" in f
+            else [],
+        }
