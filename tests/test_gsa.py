@@ -229,8 +229,9 @@ def test_cli_analyse_any_metric_and_its_errors(results, tmp_path):
 
 def test_figures_and_the_report_read_the_analyses(results, tmp_path):
     from ehbench.report.build import build_report
+    from ehbench.report.gsa_figures import gsa_figures
 
-    figs = dict(gsa.gsa_figures(results))
+    figs = dict(gsa_figures(results))
     assert set(figs) == {"sobol_ishigami", "morris_linear"}
     assert len([ax for ax in figs["sobol_ishigami"].axes if ax.get_visible()]) == 1
     s = build_report(results, tmp_path / "report")

@@ -1,5 +1,6 @@
 """Analysis of sampled studies from the stored metrics: Morris (mu*, sigma) and Sobol (S1, ST)
-indices with confidence intervals, Monte Carlo summaries, their HDF5 group and figures.
+indices with confidence intervals, Monte Carlo summaries and their HDF5 group (the figures:
+:mod:`ehbench.report.gsa_figures`).
 
 The inputs are read back from the results file, never recomputed from a simulation: the
 sample matrix from the ``given`` values of the study's listings (row = ``position``), which
@@ -18,15 +19,12 @@ from (the study's run ids by position); readers skip a stale one. Layout:
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
 import math
-import os
-import shutil
 import tempfile
 import warnings
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -35,7 +33,9 @@ import h5py
 import numpy as np
 
 from ehbench import __version__, store
+from ehbench.core.clock import now_iso
 from ehbench.core.errors import EhbenchError
+from ehbench.core.optional import require_salib  # noqa: F401  (its old home)
 from ehbench.store import RunRecord
 
 if TYPE_CHECKING:  # the report reads analyses without the spec side (pint, yaml, SALib)
@@ -50,7 +50,7 @@ INDICES = {
     "monte_carlo": ("mean", "sd", "p05", "p50", "p95", "min", "max"),
 }
 SECOND_ORDER = ("S2", "S2_conf")
-GROUP = "analysis"
+GROUP = store.ANALYSIS_GROUP
 
 
 def _plain(a: Any) -> Any:
@@ -63,16 +63,6 @@ def _plain(a: Any) -> Any:
 
 class GsaError(EhbenchError, ValueError):
     """A study that cannot be analysed as its design says (the file does not match it)."""
-
-
-def require_salib() -> None:
-    """ImportError with the one-line fix if SALib is missing."""
-    try:
-        import SALib  # noqa: F401
-    except ImportError:
-        raise ImportError(
-            "sensitivity groups need SALib (pip install 'ehbench[sensitivity]')"
-        ) from None
 
 
 @dataclass(frozen=True)
@@ -288,11 +278,7 @@ def analyse(
 # --- the HDF5 group -------------------------------------------------------------------------
 
 
-def _write_group(f: h5py.File, a: Analysis) -> None:
-    root = f.require_group(GROUP)
-    if a.study in root:
-        del root[a.study]
-    g = root.create_group(a.study, track_order=True)
+def _to_group(a: Analysis) -> store.AnalysisGroup:
     attrs = {
         "kind": a.kind,
         "method": a.method,
@@ -305,77 +291,49 @@ def _write_group(f: h5py.File, a: Analysis) -> None:
         "conf_level": CONF_LEVEL,
         "num_resamples": NUM_RESAMPLES,
         "ehbench_version": __version__,
-        "created": store.now_iso(),
+        "created": now_iso(),
     }
-    g.attrs.update(attrs)
-    for r in a.results:
-        m = g.create_group(r.metric)
-        m.attrs.update(
-            {"n_used": r.n_used, "n_dropped": r.n_dropped, "notes": json.dumps(list(r.notes))}
+    metrics = tuple(
+        store.MetricGroup(
+            r.metric,
+            {"n_used": r.n_used, "n_dropped": r.n_dropped, "notes": json.dumps(list(r.notes))},
+            dict(r.values),
         )
-        for name, arr in r.values.items():
-            m.create_dataset(name, data=np.asarray(arr, dtype=np.float64), track_times=False)
+        for r in a.results
+    )
+    return store.AnalysisGroup(a.study, attrs, metrics)
 
 
-def _read_group(g: h5py.Group, study: str) -> Analysis:
+def _from_group(g: store.AnalysisGroup) -> Analysis:
+    by_name = {m.name: m for m in g.metrics}
     results = []
     for metric in json.loads(g.attrs["metrics"]):
-        m = g[metric]
-        values = {name: np.asarray(m[name][()], dtype=float) for name in m}
+        m = by_name[metric]
         notes = tuple(json.loads(m.attrs["notes"]))
         results.append(
-            MetricResult(metric, values, int(m.attrs["n_used"]), int(m.attrs["n_dropped"]), notes)
+            MetricResult(metric, m.arrays, int(m.attrs["n_used"]), int(m.attrs["n_dropped"]), notes)
         )
+    at = g.attrs
     return Analysis(
-        study, str(g.attrs["kind"]), str(g.attrs["method"]), tuple(json.loads(g.attrs["keys"])),
-        str(g.attrs["design"]), str(g.attrs["fingerprint"]), int(g.attrs["n_rows"]),
-        int(g.attrs["n_cases"]), tuple(results),
+        g.study, str(at["kind"]), str(at["method"]), tuple(json.loads(at["keys"])),
+        str(at["design"]), str(at["fingerprint"]), int(at["n_rows"]), int(at["n_cases"]),
+        tuple(results),
     )  # fmt: skip
 
 
-def _fsync(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
 def write(out: Path, analyses: Sequence[Analysis]) -> None:
-    """Put ``/analysis/<study>`` of each analysis into the results file, atomically: a copy
-    is edited beside it, fsynced and renamed into place. The caller holds the output's lock."""
-    out = Path(out)
-    tmp = out.with_name(f".{out.name}.analysis.tmp")
-    tmp.unlink(missing_ok=True)
-    try:
-        shutil.copyfile(out, tmp)
-        with h5py.File(tmp, "r+", libver=store.LIBVER) as f:
-            for a in analyses:
-                _write_group(f, a)
-        _fsync(tmp)
-        os.replace(tmp, out)
-        _fsync(out.parent)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
-@contextlib.contextmanager
-def _opened(source: str | Path | h5py.File) -> Iterator[h5py.File]:
-    if isinstance(source, h5py.File):
-        yield source
-        return
-    with store.open_results(source) as f:
-        yield f
+    """Put ``/analysis/<study>`` of each analysis into the results file, atomically (the
+    store's rule: a copy is edited beside it, fsynced and renamed into place). The caller
+    holds the output's lock."""
+    store.write_analyses(Path(out), [_to_group(a) for a in analyses])
 
 
 def read(source: str | Path | h5py.File, fresh_only: bool = True) -> dict[str, Analysis]:
     """The stored analyses by study; with ``fresh_only`` those whose fingerprint matches the
     study's runs now in the file (a stale one, left by runs since changed, is skipped)."""
-    with _opened(source) as f:
-        if GROUP not in f:
-            return {}
-        stored = {name: _read_group(f[GROUP][name], name) for name in f[GROUP]}
-        if not fresh_only:
+    with store.opened(source) as f:
+        stored = {s: _from_group(g) for s, g in store.read_analyses(f).items()}
+        if not stored or not fresh_only:
             return stored
         records = store.read_table(f) if "index" in f else []
     by_study: dict[str, list[RunRecord]] = {}
@@ -494,154 +452,17 @@ def _table(a: Analysis, r: MetricResult) -> list[str]:
     return out
 
 
-# --- figures (the report draws them; they read the HDF5 file only) ---------------------------
-
-CAPTIONS = {
-    "morris": "Morris screening: mean absolute elementary effect mu* (change of the metric "
-    "per full range of the key, error bars the {conf:.0%} bootstrap interval) against the "
-    "standard deviation sigma of the effects. Far right: influential; high: non-linear or "
-    "interacting.",
-    "sobol": "Sobol indices: first order S1 (the key alone) and total ST (with all its "
-    "interactions), error bars the {conf:.0%} bootstrap interval. ST - S1 is the share of "
-    "the variance the key causes through interactions.",
-    "monte_carlo": "Monte Carlo: the distribution of each metric over the sampled cases (ok "
-    "runs), with the 5 %, 50 % and 95 % quantiles.",
-}
+_MOVED_TO_REPORT = frozenset(
+    ("CAPTIONS", "analysis_figures", "caption", "figure_name", "gsa_figures", "mc_figure",
+     "morris_figure", "notes", "sobol_figure")
+)  # fmt: skip
 
 
-def _leaf(key: str) -> str:
-    return key.rsplit(".", 1)[-1]
+def __getattr__(name: str) -> Any:
+    """TEMPORARY: the figures moved to :mod:`ehbench.report.gsa_figures`; this forwards the
+    old names until ``report/build.py`` imports them from there (an upward edge: remove)."""
+    if name in _MOVED_TO_REPORT:
+        from ehbench.report import gsa_figures  # noqa: PLC0415
 
-
-def _grid(n: int) -> tuple[int, int]:
-    cols = min(n, 3)
-    return math.ceil(n / cols), cols
-
-
-def _top(*arrays: np.ndarray) -> float:
-    """The largest finite value of the arrays, 1 if there is none or it is not > 0."""
-    vals = np.concatenate([np.ravel(x) for x in arrays])
-    vals = vals[np.isfinite(vals)]
-    top = float(vals.max()) if vals.size else 0.0
-    return top if top > 0 else 1.0
-
-
-def morris_figure(a: Analysis) -> Any:
-    """mu* against sigma, one panel per metric, each key a labelled point."""
-    from matplotlib.figure import Figure
-
-    rows, cols = _grid(len(a.results))
-    fig = Figure(figsize=(4.2 * cols, 3.6 * rows), layout="constrained")
-    axes = fig.subplots(rows, cols, squeeze=False).ravel()
-    for ax, r in zip(axes, a.results, strict=False):
-        v = r.values
-        ax.errorbar(v["mu_star"], v["sigma"], xerr=v["mu_star_conf"], fmt="o", capsize=3)
-        for j, k in enumerate(a.keys):
-            if math.isfinite(v["mu_star"][j]) and math.isfinite(v["sigma"][j]):
-                ax.annotate(
-                    _leaf(k),
-                    (v["mu_star"][j], v["sigma"][j]),
-                    textcoords="offset points",
-                    xytext=(4, 4),
-                    fontsize=8,
-                )
-        ax.set(title=f"{r.metric} ({r.n_used} trajectories)", xlabel="mu*", ylabel="sigma")
-        top = _top(v["mu_star"] + np.nan_to_num(v["mu_star_conf"]), v["sigma"])
-        ax.plot([0, top], [0, top], ls="--", lw=0.8, color="0.5", label="sigma = mu*")
-        ax.set_xlim(0, 1.15 * top)
-        ax.set_ylim(0, 1.2 * top)
-        ax.legend(fontsize=8, loc="upper left")
-        ax.locator_params(nbins=5)
-        ax.grid(alpha=0.3)
-    for ax in axes[len(a.results) :]:
-        ax.set_visible(False)
-    fig.suptitle(f"Morris screening - study {a.study}")
-    return fig
-
-
-def sobol_figure(a: Analysis) -> Any:
-    """S1 and ST bars per key with their intervals, one panel per metric."""
-    from matplotlib.figure import Figure
-
-    rows, cols = _grid(len(a.results))
-    fig = Figure(figsize=(4.2 * cols, 3.6 * rows), layout="constrained")
-    axes = fig.subplots(rows, cols, squeeze=False).ravel()
-    x = np.arange(len(a.keys))
-    for ax, r in zip(axes, a.results, strict=False):
-        v = r.values
-        ax.bar(x - 0.2, v["S1"], 0.4, yerr=v["S1_conf"], capsize=3, label="S1", color="#4477aa")
-        ax.bar(x + 0.2, v["ST"], 0.4, yerr=v["ST_conf"], capsize=3, label="ST", color="#ee6677")
-        ax.set_xticks(x, [_leaf(k) for k in a.keys], rotation=30, ha="right")
-        ax.set(title=f"{r.metric} ({r.n_used} base samples)", ylabel="index")
-        ax.axhline(0, color="0.5", lw=0.8)
-        ax.legend(fontsize=8)
-        ax.grid(alpha=0.3, axis="y")
-    for ax in axes[len(a.results) :]:
-        ax.set_visible(False)
-    fig.suptitle(f"Sobol indices - study {a.study}")
-    return fig
-
-
-def mc_figure(a: Analysis, records: Sequence[RunRecord]) -> Any:
-    """Histograms of each analysed metric over the study's ok runs, with the quantiles."""
-    from matplotlib.figure import Figure
-
-    rows, cols = _grid(len(a.results))
-    fig = Figure(figsize=(4.2 * cols, 3.2 * rows), layout="constrained")
-    axes = fig.subplots(rows, cols, squeeze=False).ravel()
-    ok = [r for r in records if r.study == a.study and r.status == "ok"]
-    for ax, r in zip(axes, a.results, strict=False):
-        y = np.array([rec.metrics[r.metric] for rec in ok], dtype=float)
-        y = y[np.isfinite(y)]
-        if y.size:
-            ax.hist(y, bins=min(50, max(5, int(np.sqrt(y.size)))), color="#4477aa", alpha=0.8)
-        for q in ("p05", "p50", "p95"):
-            val = float(r.values[q])
-            if math.isfinite(val):
-                ax.axvline(val, color="#ee6677", lw=1, ls="--" if q != "p50" else "-")
-        ax.set(title=f"{r.metric} (n = {r.n_used})", ylabel="runs")
-        ax.locator_params(axis="x", nbins=5)
-        ax.grid(alpha=0.3)
-    for ax in axes[len(a.results) :]:
-        ax.set_visible(False)
-    fig.suptitle(f"Monte Carlo - study {a.study}")
-    return fig
-
-
-def figure_name(a: Analysis) -> str:
-    """File stem of a study's figure: morris_<study>, sobol_<study> or mc_<study>."""
-    return f"{'mc' if a.kind == 'monte_carlo' else a.method}_{a.study}"
-
-
-def caption(a: Analysis) -> str:
-    """The caption of a study's figure."""
-    return CAPTIONS[a.method or a.kind].format(conf=CONF_LEVEL)
-
-
-def notes(a: Analysis) -> tuple[str, ...]:
-    """The notes of a study's analysis, metric by metric, and a missing-rows note."""
-    out = [f"{r.metric}: {n}" for r in a.results for n in r.notes]
-    if a.n_rows < a.n_cases:
-        out.insert(0, f"{a.n_cases - a.n_rows} of {a.n_cases} design rows are not in the file")
-    return tuple(out)
-
-
-def analysis_figures(source: str | Path | h5py.File) -> list[tuple[Analysis, Any]]:
-    """(analysis, figure) of every fresh analysis in the file (HDF5 only)."""
-    with _opened(source) as f:
-        analyses = read(f)
-        mc = any(a.kind == "monte_carlo" for a in analyses.values())
-        records = store.read_table(f) if mc else []
-    out = []
-    for a in analyses.values():
-        if a.kind == "monte_carlo":
-            out.append((a, mc_figure(a, records)))
-        else:
-            out.append((a, morris_figure(a) if a.method == "morris" else sobol_figure(a)))
-    return out
-
-
-def gsa_figures(results_path: str | Path | h5py.File) -> list[tuple[str, Any]]:
-    """(name, matplotlib Figure) of every fresh analysis in the file: Morris mu*-sigma,
-    Sobol S1/ST bars, Monte Carlo histograms. Reads the HDF5 file only."""
-    return [(figure_name(a), fig) for a, fig in analysis_figures(results_path)]
+        return getattr(gsa_figures, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
