@@ -32,6 +32,7 @@ from ehbench.store import (
     commit,
     listing,
     lock,
+    make_listing,
     metrics_csv,
     metrics_json,
     metrics_md,
@@ -48,6 +49,15 @@ from ehbench.study.groups import expand
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "experiments" / "smoke.yaml"
+
+
+def _listing(c):
+    """The store's listing of a study case, from plain values; the old form agrees."""
+    item = make_listing(
+        c.study, c.position, c.label, c.run_id, c.controller, c.params, c.given, c.case.to_dict()
+    )
+    assert listing(c) == item
+    return item
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +88,7 @@ def _write(tmp_path, spec, cases, opts=None, results=None, name="r.h5"):
     journal = Journal.create(out, {"spec_name": spec.name})
     for c in cases:
         journal.append(results[c.run_id] if results else run_case(c.run_id, c.case, opts))
-    n = commit(out, [listing(c) for c in cases], journal, frozenset(), _root(spec), [{"s": 1}])
+    n = commit(out, [_listing(c) for c in cases], journal, frozenset(), _root(spec), [{"s": 1}])
     journal.remove()
     return out, n
 
@@ -234,7 +244,7 @@ def test_commit_is_atomic(tmp_path, smoke):
     with pytest.raises(ResultsError, match="damaged"):
         commit(
             out,
-            [listing(c) for c in cases],
+            [_listing(c) for c in cases],
             journal,
             frozenset(c.run_id for c in cases),
             _root(spec),
@@ -255,7 +265,7 @@ def test_commit_keeps_old_runs_and_drops_unlisted_ones(tmp_path, smoke):
     journal.append(run_case(cases[3].run_id, cases[3].case, TraceOptions()))
     keep = frozenset(c.run_id for c in cases[:3])
     listed = [cases[1], cases[3], cases[2]]  # case 0 no longer listed
-    n = commit(out, [listing(c) for c in listed], journal, keep, _root(spec), [{}, {}])
+    n = commit(out, [_listing(c) for c in listed], journal, keep, _root(spec), [{}, {}])
     journal.remove()
     assert n == 3
     records = read_table(out)

@@ -38,6 +38,23 @@ def _grid(n: int) -> tuple[int, int]:
     return math.ceil(n / cols), cols
 
 
+def _panels(n: int, height: float) -> tuple[Any, np.ndarray]:
+    """A figure with n panels (up to 3 a row) of ``height`` inches, and its axes, flat."""
+    from matplotlib.figure import Figure
+
+    rows, cols = _grid(n)
+    fig = Figure(figsize=(4.2 * cols, height * rows), layout="constrained")
+    return fig, fig.subplots(rows, cols, squeeze=False).ravel()
+
+
+def _finish(fig: Any, axes: np.ndarray, n: int, title: str) -> Any:
+    """The figure with its unused panels hidden and its title."""
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    fig.suptitle(title)
+    return fig
+
+
 def _top(*arrays: np.ndarray) -> float:
     """The largest finite value of the arrays, 1 if there is none or it is not > 0."""
     vals = np.concatenate([np.ravel(x) for x in arrays])
@@ -48,11 +65,7 @@ def _top(*arrays: np.ndarray) -> float:
 
 def morris_figure(a: Analysis) -> Any:
     """mu* against sigma, one panel per metric, each key a labelled point."""
-    from matplotlib.figure import Figure
-
-    rows, cols = _grid(len(a.results))
-    fig = Figure(figsize=(4.2 * cols, 3.6 * rows), layout="constrained")
-    axes = fig.subplots(rows, cols, squeeze=False).ravel()
+    fig, axes = _panels(len(a.results), 3.6)
     for ax, r in zip(axes, a.results, strict=False):
         v = r.values
         ax.errorbar(v["mu_star"], v["sigma"], xerr=v["mu_star_conf"], fmt="o", capsize=3)
@@ -73,19 +86,12 @@ def morris_figure(a: Analysis) -> Any:
         ax.legend(fontsize=8, loc="upper left")
         ax.locator_params(nbins=5)
         ax.grid(alpha=0.3)
-    for ax in axes[len(a.results) :]:
-        ax.set_visible(False)
-    fig.suptitle(f"Morris screening - study {a.study}")
-    return fig
+    return _finish(fig, axes, len(a.results), f"Morris screening - study {a.study}")
 
 
 def sobol_figure(a: Analysis) -> Any:
     """S1 and ST bars per key with their intervals, one panel per metric."""
-    from matplotlib.figure import Figure
-
-    rows, cols = _grid(len(a.results))
-    fig = Figure(figsize=(4.2 * cols, 3.6 * rows), layout="constrained")
-    axes = fig.subplots(rows, cols, squeeze=False).ravel()
+    fig, axes = _panels(len(a.results), 3.6)
     x = np.arange(len(a.keys))
     for ax, r in zip(axes, a.results, strict=False):
         v = r.values
@@ -96,19 +102,12 @@ def sobol_figure(a: Analysis) -> Any:
         ax.axhline(0, color="0.5", lw=0.8)
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3, axis="y")
-    for ax in axes[len(a.results) :]:
-        ax.set_visible(False)
-    fig.suptitle(f"Sobol indices - study {a.study}")
-    return fig
+    return _finish(fig, axes, len(a.results), f"Sobol indices - study {a.study}")
 
 
 def mc_figure(a: Analysis, records: Sequence[RunRecord]) -> Any:
     """Histograms of each analysed metric over the study's ok runs, with the quantiles."""
-    from matplotlib.figure import Figure
-
-    rows, cols = _grid(len(a.results))
-    fig = Figure(figsize=(4.2 * cols, 3.2 * rows), layout="constrained")
-    axes = fig.subplots(rows, cols, squeeze=False).ravel()
+    fig, axes = _panels(len(a.results), 3.2)
     ok = [r for r in records if r.study == a.study and r.status == "ok"]
     for ax, r in zip(axes, a.results, strict=False):
         y = np.array([rec.metrics[r.metric] for rec in ok], dtype=float)
@@ -122,10 +121,7 @@ def mc_figure(a: Analysis, records: Sequence[RunRecord]) -> Any:
         ax.set(title=f"{r.metric} (n = {r.n_used})", ylabel="runs")
         ax.locator_params(axis="x", nbins=5)
         ax.grid(alpha=0.3)
-    for ax in axes[len(a.results) :]:
-        ax.set_visible(False)
-    fig.suptitle(f"Monte Carlo - study {a.study}")
-    return fig
+    return _finish(fig, axes, len(a.results), f"Monte Carlo - study {a.study}")
 
 
 def figure_name(a: Analysis) -> str:

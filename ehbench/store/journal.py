@@ -36,11 +36,8 @@ def _encode(result: RunResult) -> tuple[bytes, bytes]:
     if result.trace is not None:
         t = result.trace
         meta["trace"] = {
-            "channels": list(t.channels),
-            "dtype": t.dtype,
-            "n_stored": t.n_stored,
+            **t.describe(),
             "chunk_len": t.chunk_len,
-            "step": t.step,
             "sizes": [len(c) for c in t.chunks],
         }
         payload += list(t.chunks)

@@ -42,6 +42,15 @@ class PackedTrace:
     step: int
     chunks: tuple[bytes, ...]
 
+    def describe(self) -> dict[str, Any]:
+        """channels, dtype, step and n_stored: what a reader needs (a run's ``info.traces``)."""
+        return {
+            "channels": list(self.channels),
+            "dtype": self.dtype,
+            "step": self.step,
+            "n_stored": self.n_stored,
+        }
+
 
 @dataclass(frozen=True)
 class RunResult:

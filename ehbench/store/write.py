@@ -189,14 +189,8 @@ class _RunWriter:
             "traces": None,
         }
         if res.trace is not None:
-            t = res.trace
-            info["traces"] = {
-                "channels": list(t.channels),
-                "dtype": t.dtype,
-                "step": t.step,
-                "n_stored": t.n_stored,
-            }
-            self.traces(gid, t)
+            info["traces"] = res.trace.describe()
+            self.traces(gid, res.trace)
         self.attr(gid, "status", res.status)
         self.attr(gid, "message", res.message)
         self.attr(gid, "case", item.case_json)

@@ -1,0 +1,122 @@
+"""Results files written before the store was split into modules stay readable: the smoke
+file of ``tests/data`` (written by the code of commit 97c1c2f) opens with the reading API,
+its metrics are bitwise those recorded then, reruns on it (skipped, then forced) keep
+them, and reading a results file never loads numba."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import struct
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ehbench import store
+from ehbench.sim.metrics import ALL_METRIC_KEYS
+
+DATA = Path(__file__).resolve().parent / "data"
+OLD = DATA / "smoke-v1.h5"
+EXPECTED = json.loads((DATA / "smoke-v1.metrics.json").read_text())
+ROOT = DATA.parents[1]
+
+
+def _bits(v: float | None) -> bytes | None:
+    return None if v is None else struct.pack("<d", v)
+
+
+def _assert_same_metrics(records: list[store.RunRecord]) -> None:
+    got = [r.to_json() for r in records]
+    assert [g["run_id"] for g in got] == [e["run_id"] for e in EXPECTED]
+    for g, e in zip(got, EXPECTED, strict=True):
+        assert {k: v for k, v in g.items() if k != "metrics"} == {
+            k: v for k, v in e.items() if k != "metrics"
+        }
+        assert list(g["metrics"]) == list(e["metrics"])
+        assert {k: _bits(v) for k, v in g["metrics"].items()} == {
+            k: _bits(v) for k, v in e["metrics"].items()
+        }
+
+
+def test_the_old_file_reads_with_bitwise_equal_metrics():
+    records = store.read_table(OLD)
+    _assert_same_metrics(records)
+    assert store.metrics_json(records) == (DATA / "smoke-v1.metrics.json").read_text().rstrip()
+    assert store.studies(OLD) == ["ko", "beta_e"]
+    assert store.status_counts(records) == {"ok": 5, "unstable": 0, "error": 0}
+
+
+def test_the_old_file_has_its_provenance_case_run_and_traces():
+    prov = store.provenance(OLD)
+    assert prov["format"] == store.FORMAT and prov["format_version"] == store.FORMAT_VERSION
+    assert prov["spec_name"] == "smoke" and prov["metric_keys"] == list(ALL_METRIC_KEYS)
+    assert len(prov["sessions"]) == 1 and prov["sessions"][0]["started"].endswith("+0000")
+    rid = EXPECTED[0]["run_id"]
+    case = store.read_case(OLD, rid)
+    assert case["controller"]["k_o"] == 500.0
+    run = store.read_run(OLD, rid)
+    assert run["status"] == "ok" and run["traces"]["channels"] == list(store.CORE_CHANNELS)
+    traj = store.read_trajectory(OLD, rid)
+    assert list(traj) == ["t", *store.CORE_CHANNELS]
+    assert traj["t"].shape == traj["F"].shape and np.all(np.isfinite(traj["F"]))
+    assert math.isclose(traj["t"][1] - traj["t"][0], run["Ts"])
+    info = store.inspect_output(OLD)
+    assert info is not None and set(info["runs"]) == {e["run_id"] for e in EXPECTED}
+
+
+def test_reruns_on_the_old_file_keep_its_metrics_bitwise(tmp_path):
+    from ehbench.study.runner import RunOptions, run_study
+    from ehbench.study.spec import load_spec
+
+    out = tmp_path / "smoke.h5"
+    shutil.copyfile(OLD, out)
+    spec = load_spec(ROOT / "experiments" / "smoke.yaml")
+    summary = run_study(spec, out, RunOptions(n_jobs=1))
+    assert (summary.n_run, summary.n_skipped) == (0, 5)
+    _assert_same_metrics(store.read_table(out))
+    summary = run_study(spec, out, RunOptions(n_jobs=1, force=True))  # the runs again, anew
+    assert summary.n_run == 5
+    _assert_same_metrics(store.read_table(out))
+    (session,) = store.provenance(out)["sessions"]  # --force starts the file anew
+    assert session["started"].endswith("Z") and session["finished"].endswith("Z")  # UTC now
+
+
+_NO_NUMBA = """
+import sys, types
+stub = types.ModuleType("ehbench.core.numba_cache")  # the package's numba cache set-up
+stub.configure = lambda: None
+sys.modules["ehbench.core.numba_cache"] = stub
+import ehbench.store
+ehbench.store.read_table(sys.argv[1])
+ehbench.store.read_trajectory(sys.argv[1], sys.argv[2])
+ehbench.store.provenance(sys.argv[1])
+bad = [m for m in ("numba", "ehbench.sim.simulate", "ehbench.study.spec") if m in sys.modules]
+print(" ".join(bad))
+"""
+
+
+def test_reading_a_results_file_never_loads_numba():
+    """The store's own imports (ehbench/__init__ configures the numba cache; that set-up is
+    replaced here, so the test sees what the store itself loads)."""
+    out = subprocess.run(
+        [sys.executable, "-c", _NO_NUMBA, str(OLD), EXPECTED[0]["run_id"]],
+        capture_output=True, text=True, check=True, cwd=ROOT,
+    )  # fmt: skip
+    assert out.stdout.strip() == ""
+
+
+@pytest.mark.xfail(reason="ehbench.core.numba_cache.configure imports numba at package import")
+def test_importing_the_package_and_reading_never_loads_numba():
+    code = _NO_NUMBA.split("import ehbench.store", 1)[1]
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(ROOT / ".numba_cache")}  # as a fresh shell has it
+    out = subprocess.run(
+        [sys.executable, "-c", "import sys\nimport ehbench.store" + code, str(OLD),
+         EXPECTED[0]["run_id"]],
+        capture_output=True, text=True, check=True, cwd=ROOT, env=env,
+    )  # fmt: skip
+    assert out.stdout.strip() == ""
