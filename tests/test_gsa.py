@@ -20,14 +20,14 @@ import pytest
 from typer.testing import CliRunner
 
 from ehbench.analysis import gsa
-from ehbench.study import runner
 from ehbench.cli import app
 from ehbench.sim.metrics import ALL_METRIC_KEYS
+from ehbench.sim.simulate import CHANNELS, Trajectory
+from ehbench.store import TraceOptions, read_table
+from ehbench.study import runner
 from ehbench.study.runner import RunOptions, run_study
 from ehbench.study.sampling import Design
-from ehbench.sim.simulate import CHANNELS, Trajectory
 from ehbench.study.spec import load_spec
-from ehbench.store import TraceOptions, read_table
 
 BASE = """\
 name: {name}

@@ -18,9 +18,7 @@ import numpy as np
 import pytest
 
 from ehbench.sim.metrics import ALL_METRIC_KEYS
-from ehbench.study.runner import run_case
 from ehbench.sim.simulate import CHANNELS, simulate
-from ehbench.study.spec import load_spec
 from ehbench.store import (
     ALL_CHANNELS,
     CORE_CHANNELS,
@@ -46,6 +44,8 @@ from ehbench.store import (
     status_counts,
 )
 from ehbench.study.groups import expand
+from ehbench.study.runner import run_case
+from ehbench.study.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "experiments" / "smoke.yaml"
