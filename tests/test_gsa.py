@@ -20,14 +20,14 @@ import pytest
 from typer.testing import CliRunner
 
 from ehbench.analysis import gsa
-from ehbench.study import runner
 from ehbench.cli import app
 from ehbench.sim.metrics import ALL_METRIC_KEYS
+from ehbench.sim.simulate import CHANNELS, Trajectory
+from ehbench.store import TraceOptions, read_table
+from ehbench.study import runner
 from ehbench.study.runner import RunOptions, run_study
 from ehbench.study.sampling import Design
-from ehbench.sim.simulate import CHANNELS, Trajectory
 from ehbench.study.spec import load_spec
-from ehbench.store import TraceOptions, read_table
 
 BASE = """\
 name: {name}
@@ -229,8 +229,9 @@ def test_cli_analyse_any_metric_and_its_errors(results, tmp_path):
 
 def test_figures_and_the_report_read_the_analyses(results, tmp_path):
     from ehbench.report.build import build_report
+    from ehbench.report.gsa_figures import gsa_figures
 
-    figs = dict(gsa.gsa_figures(results))
+    figs = dict(gsa_figures(results))
     assert set(figs) == {"sobol_ishigami", "morris_linear"}
     assert len([ax for ax in figs["sobol_ishigami"].axes if ax.get_visible()]) == 1
     s = build_report(results, tmp_path / "report")
