@@ -363,7 +363,7 @@ def test_history_lines_and_trend_figure(tmp_path: Path) -> None:
     assert entries[0]["git_commit"] == "abc" and entries[0]["claims"]["holds"] == 12
     assert entries[2]["regression"]["failures"] == 1
     fig = history_figure(path)
-    assert len(fig.axes) == 6 + 1  # five metrics and the status panel, with its twin axis
+    assert len(fig.axes) == 7 + 1  # six metrics and the status panel, with its twin axis
     assert fig.axes[0].get_title() == "nominal NLC: overshoot"
     assert list(fig.axes[0].lines[0].get_ydata()) == [5.0, 5.0, 5.0]
     assert any(line.get_color() == "red" for line in fig.axes[0].lines)  # the failed night

@@ -407,7 +407,9 @@ def test_save_is_reproducible(tmp_path):
 
 
 def test_reference_events_and_windows_from_a_stored_case():
-    from ehbench.report.build import case_info, reference_events, windows
+    from ehbench.analysis.case import reference_events
+    from ehbench.analysis.claims import CaseInfo
+    from ehbench.report.cases import windows
 
     case = {
         "reference": {
@@ -426,7 +428,7 @@ def test_reference_events_and_windows_from_a_stored_case():
     assert [e.label for e in ev] == ["apply", "remove"]
     w = windows(case)
     assert w[0].start < 0.1 < w[0].stop <= 0.6 - ev[1].half_width and w[1].stop <= 1.0
-    info = case_info(case)
+    info = CaseInfo.from_case(case)
     assert info.step_N == 3000.0 and info.ports == (2.75e-6,) * 4
     assert info.values["controller.model.beta_e"] == 850e6
     assert windows({"reference": {"kind": "sine"}, "sim": {"duration": 2.0}})[0].stop == 2.0

@@ -25,6 +25,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from ehbench.analysis.case import apply_event, flatten
 from ehbench.store import RunRecord
 
 # --- thresholds, exactly as in CLAIMS.md ---
@@ -133,6 +134,20 @@ class CaseInfo:
     ports: tuple[float, ...] = ()
     integrator: str = "rk4"
     values: Mapping[str, float] = field(default_factory=dict)
+
+    @classmethod
+    def from_case(cls, case: Mapping[str, Any]) -> CaseInfo:
+        """From a stored case dict: the step size of its reference's "apply" event, the
+        valve ports (all four or none), the integrator and the controller values."""
+        apply = apply_event(case)
+        valve = case.get("rig", {}).get("valve", {})
+        ports = tuple(float(valve[f"Cv{j}"]) for j in range(1, 5) if f"Cv{j}" in valve)
+        return cls(
+            step_N=abs(apply.size) if apply is not None else math.nan,
+            ports=ports if len(ports) == 4 else (),
+            integrator=str(case.get("sim", {}).get("integrator", "rk4")),
+            values=flatten("controller", case.get("controller", {})),
+        )
 
 
 @dataclass(frozen=True)

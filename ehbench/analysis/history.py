@@ -2,8 +2,9 @@
 
 Each line (``docs/regression.md``) records when and from which commit the nightly ran, the
 regression verdict against the baseline, the run counts by status, the headline metrics of
-the nominal run (the spec's base case, found by its run id) and, when the report's claims
-module is importable, how many of the paper's claims hold. Reading is strict: a line that
+the nominal run (the spec's base case, found by its run id) and how many of the paper's
+claims hold (:mod:`ehbench.analysis.claims`, with the step sizes of
+:meth:`~ehbench.analysis.claims.CaseInfo.from_case`, as in the report). Reading is strict: a line that
 is not a JSON object is an error naming the line.
 
 :func:`history_figure` is what the report calls: the trend of the headline metrics, or None
@@ -16,21 +17,19 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping, Sequence
-from datetime import datetime, timezone
+from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from ehbench.analysis.regress import Comparison, Run, decode_float, encode_float, status_class
+from ehbench import store
+from ehbench.analysis import claims
+from ehbench.analysis.regress import Comparison, Run
+from ehbench.core.clock import now_iso, parse_iso
+from ehbench.core.codec import decode_float, encode_float
 from ehbench.core.errors import EhbenchError
+from ehbench.sim.metrics import HEADLINE
+from ehbench.store import status_class
 
-#: headline metrics of the nominal run: key -> (title, unit, scale to the plotted unit)
-HEADLINE: Mapping[str, tuple[str, str, float]] = {
-    "overshoot_pct": ("overshoot", "%", 1.0),
-    "rise_time_s": ("rise time 10-90 %", "ms", 1e3),
-    "settling_time_s": ("settling time 2 %", "ms", 1e3),
-    "peak_current_mA": ("peak current", "mA", 1.0),
-    "steady_state_error_N": ("steady-state error", "N", 1.0),
-}
 DOWN = "_down"  #: suffix of the removal-step metrics, drawn dashed next to the application
 
 
@@ -84,52 +83,19 @@ def history_entry(runs: Sequence[Run], prov: Mapping[str, Any], comparison: Comp
             "claims": dict(claims) if claims is not None else None}  # fmt: skip
 
 
-def utc_now() -> str:
-    """The current UTC time, ISO 8601 to the second."""
-    return datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")  # noqa: UP017 (py3.10)
-
-
-# --- claims (optional: the report's module) ---------------------------------------------
-
-
-def _flat(prefix: str, d: Mapping[str, Any]) -> dict[str, float]:
-    out: dict[str, float] = {}
-    for k, v in d.items():
-        if isinstance(v, Mapping):
-            out |= _flat(f"{prefix}.{k}", v)
-        elif isinstance(v, (int, float)) and not isinstance(v, bool):
-            out[f"{prefix}.{k}"] = float(v)
-    return out
-
-
-def _case_info(claims: Any, case: Mapping[str, Any]) -> Any:
-    ref, valve = case.get("reference", {}), case.get("rig", {}).get("valve", {})
-    step = abs(ref["F1"] - ref["F0"]) if {"F0", "F1"} <= set(ref) else math.nan
-    return claims.CaseInfo(step_N=step, ports=tuple(valve.get(f"Cv{j}", math.nan)
-                                                    for j in range(1, 5)),
-                           integrator=case.get("sim", {}).get("integrator", "rk4"),
-                           values=_flat("controller", case.get("controller", {})))  # fmt: skip
+# --- claims ----------------------------------------------------------------------------
 
 
 def claims_counts(results: Path) -> dict[str, int] | None:
-    """{"holds", "does not hold", "undecided"} of the paper's claims on the results, or None
-    if ``ehbench.analysis.claims`` is not there (or cannot judge this file)."""
-    try:
-        from ehbench.analysis import claims
-    except ImportError:
+    """{"holds", "does not hold", "undecided"} of the paper's claims on the plain claim set
+    of the results, or None if the file has no claim groups."""
+    records = store.read_table(results)
+    cases = {r.run_id: claims.CaseInfo.from_case(store.read_case(results, r.run_id))
+             for r in records}  # fmt: skip
+    sets = claims.split_sets(records, cases)
+    if "" not in sets:
         return None
-    from ehbench import store
-
-    try:
-        records = store.read_table(results)
-        cases = {r.run_id: _case_info(claims, store.read_case(results, r.run_id))
-                 for r in records}  # fmt: skip
-        sets = claims.split_sets(records, cases)
-        if "" not in sets:
-            return None
-        return dict(claims.counts(claims.evaluate_claims(sets[""])))
-    except (AttributeError, KeyError, TypeError, ValueError):  # its API moved: skip, not fail
-        return None
+    return dict(claims.counts(claims.evaluate_claims(sets[""])))
 
 
 # --- the file ---------------------------------------------------------------------------
@@ -164,14 +130,14 @@ def read_history(path: Path) -> list[dict[str, Any]]:
 
 
 def _date(entry: Mapping[str, Any]) -> datetime:
-    return datetime.strptime(entry["date"], "%Y-%m-%dT%H:%M:%SZ")
+    return parse_iso(entry["date"])
 
 
 def _series(entries: Sequence[Mapping[str, Any]], key: str) -> list[float]:
     out = []
     for e in entries:
         m = (e.get("nominal") or {}).get("metrics", {})
-        out.append(decode_float(m[key], key) if key in m else math.nan)
+        out.append(decode_float(m[key]) if key in m else math.nan)
     return out
 
 
@@ -183,8 +149,12 @@ def trend_figure(entries: Sequence[Mapping[str, Any]]) -> Any:
 
     dates = [_date(e) for e in entries]
     failed = [e.get("regression") is not None and not e["regression"]["passed"] for e in entries]
-    fig = Figure(figsize=(10, 7.5), layout="constrained")
-    axes = fig.subplots(3, 2, sharex=True).ravel()
+    n = len(HEADLINE) + 1  # the headline panels, then the status panel
+    fig = Figure(figsize=(10, 2.5 * ((n + 1) // 2)), layout="constrained")
+    axes = list(fig.subplots((n + 1) // 2, 2, sharex=True).ravel())
+    for ax in axes[n:]:  # an odd count leaves one cell empty
+        fig.delaxes(ax)
+    axes = axes[:n]
     for ax, (key, (title, unit, scale)) in zip(axes, HEADLINE.items(), strict=False):
         for suffix, style, name in (("", "-o", "application"), (DOWN, "--s", "removal")):
             ys = [scale * v for v in _series(entries, key + suffix)]
@@ -200,7 +170,7 @@ def trend_figure(entries: Sequence[Mapping[str, Any]]) -> Any:
     _status_panel(axes[-1], entries, dates)
     for ax in axes[-2:]:
         ax.set_xlabel("nightly run (UTC date)")
-        ax.tick_params(axis="x", labelrotation=30)
+        ax.tick_params(axis="x", labelrotation=30, labelbottom=True)
     fig.suptitle(f"nightly history: {len(entries)} runs, {entries[-1]['date'] if entries else ''}")
     return fig
 
@@ -242,7 +212,7 @@ def record(history: Path, trend: Path | None, results: Path, runs: Sequence[Run]
            baseline: str = "") -> dict[str, Any]:  # fmt: skip
     """Append tonight's line to ``history`` and, if ``trend`` is given, draw the whole
     history there (PNG and SVG); the line appended."""
-    entry = history_entry(runs, prov, comparison, claims_counts(results), utc_now(),
+    entry = history_entry(runs, prov, comparison, claims_counts(results), now_iso(),
                           str(results), baseline)  # fmt: skip
     append_history(history, entry)
     if trend is not None:
