@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from ehbench.sim.metrics import ALL_METRIC_KEYS
 from ehbench.analysis import claims as cl
 from ehbench.analysis.claims import CaseInfo, Evidence
+from ehbench.sim.metrics import ALL_METRIC_KEYS
 from ehbench.store import RunRecord
 
 STEP = 3000.0  # [N]

@@ -1,5 +1,5 @@
-"""ehbench.analysis.regress and ehbench.analysis.history on synthetic runs: bands, NaN, status, missing and new
-runs, label matching, tolerance overrides, the baseline file (exact round trip, malformed
+"""ehbench.analysis.regress and ehbench.analysis.history on synthetic runs: bands, NaN,
+status, missing and new runs, label matching, tolerance overrides, the baseline file (exact round trip, malformed
 files with their key paths), and the history with its trend figure. No simulation."""
 
 from __future__ import annotations
@@ -14,7 +14,6 @@ import pytest
 from typer.testing import CliRunner
 
 from ehbench.analysis import regress as rg
-from ehbench.cli import app
 from ehbench.analysis.history import (
     HistoryError,
     append_history,
@@ -23,6 +22,7 @@ from ehbench.analysis.history import (
     read_history,
     trend_figure,
 )
+from ehbench.cli import app
 from ehbench.sim.metrics import ALL_METRIC_KEYS, METRIC_KEYS
 
 KEYS = ("overshoot_pct", "rise_time_s")

@@ -22,11 +22,11 @@ import pytest
 from typer.testing import CliRunner
 
 import ehbench.study.runner as runner
-from ehbench.sim.evaluate import trajectory_metrics
 from ehbench.report import figures as fg
+from ehbench.sim.evaluate import trajectory_metrics
 from ehbench.sim.simulate import Trajectory, simulate
-from ehbench.study.spec import load_spec
 from ehbench.store import TraceOptions
+from ehbench.study.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 REPORT_PKG = ROOT / "ehbench" / "report"

@@ -4,8 +4,8 @@ Each line (``docs/regression.md``) records when and from which commit the nightl
 regression verdict against the baseline, the run counts by status, the headline metrics of
 the nominal run (the spec's base case, found by its run id) and how many of the paper's
 claims hold (:mod:`ehbench.analysis.claims`, with the step sizes of
-:meth:`~ehbench.analysis.claims.CaseInfo.from_case`, as in the report). Reading is strict: a line that
-is not a JSON object is an error naming the line.
+:meth:`~ehbench.analysis.claims.CaseInfo.from_case`, as in the report). Reading is strict:
+a line that is not a JSON object is an error naming the line.
 
 :func:`history_figure` is what the report calls: the trend of the headline metrics, or None
 when there is no history yet. The figure is a bare ``matplotlib.figure.Figure`` (no pyplot

@@ -45,8 +45,8 @@ class ReportSummary:
 
 
 def sampled_figures(f: Any, out_dir: Path, say: Progress) -> list[Drawn]:
-    """Morris, Sobol and Monte Carlo figures of the analyses stored in the file (ehbench.analysis.gsa,
-    which reads /analysis and /metrics only)."""
+    """Morris, Sobol and Monte Carlo figures of the analyses stored in the file
+    (ehbench.analysis.gsa, which reads /analysis and /metrics only)."""
     from ehbench.analysis import gsa
 
     drawn = []
@@ -88,8 +88,14 @@ class _Read:
     notes: list[str]
 
 
-def _read_and_draw(f: Any, results_path: Path, out_dir: str | Path | None,
-                   history_path: str | Path | None, say: Progress) -> tuple[Path, _Read]:  # fmt: skip
+def _read_and_draw(
+    f: Any,
+    results_path: Path,
+    out_dir: str | Path | None,
+    history_path: str | Path | None,
+    say: Progress,
+) -> tuple[Path, _Read]:
+    """Read the file, judge the claims and draw the figures; the output directory."""
     records = store.read_table(f) if "index" in f else []
     prov = store.provenance(f)
     out = Path(out_dir) if out_dir is not None else Path("reports") / str(prov["spec_name"])
