@@ -1,6 +1,7 @@
 """ehbench.analysis.regress and ehbench.analysis.history on synthetic runs: bands, NaN,
-status, missing and new runs, label matching, tolerance overrides, the baseline file (exact round trip, malformed
-files with their key paths), and the history with its trend figure. No simulation."""
+status, missing and new runs, label matching, tolerance overrides, the baseline file (exact
+round trip, malformed files with their key paths), and the history with its trend figure.
+No simulation."""
 
 from __future__ import annotations
 
