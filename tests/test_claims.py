@@ -559,3 +559,42 @@ def test_plan_skips_generic_figures_of_variant_claim_groups(tmp_path):
     assert whats["group integrator_check@stiff (1 runs)"] == "@stiff"
     assert whats["group sweep@stiff (1 runs)"] == ""  # no claim group: not in a set
     assert {s for w, s in whats.items() if w.startswith("Fig")} == {"@stiff"}
+
+
+@pytest.mark.parametrize(
+    "reference",
+    [
+        {"kind": "blocks", "levels": [500.0, 3500.0, 1000.0], "times": [0.1, 0.6], "T": 0.02},
+        {"kind": "smooth_step", "F0": 500.0, "F1": 3500.0, "t0": 0.1, "T": 0.02},
+        {"kind": "tanh", "A_F": -1500.0, "offset": 2000.0, "t0": 0.1, "T": 0.02},  # Eq 39
+    ],
+)
+def test_report_and_history_judge_with_the_same_step_size(monkeypatch, reference):
+    """CaseInfo.from_case takes the step size from the reference's "apply" event, for any
+    kind of reference: the report and the nightly history count the same claims."""
+    from ehbench import store
+    from ehbench.analysis import history
+    from ehbench.report import build, tables
+
+    case = {
+        "reference": reference,
+        "sim": {"duration": 1.0, "integrator": "rk4"},
+        "rig": {"valve": {f"Cv{j}": v for j, v in enumerate(TABLE_A1_PORTS, 1)}},
+        "controller": {"kind": "nlc", "k_o": 750.0},
+    }
+    info = CaseInfo.from_case(case)
+    assert info.step_N == STEP and info.ports == TABLE_A1_PORTS
+    recs = _variant("", 0.5)
+    monkeypatch.setattr(store, "read_table", lambda _path: recs)
+    monkeypatch.setattr(store, "read_case", lambda _path, _rid: case)
+    nightly = history.claims_counts(Path("x.h5"))
+    infos, _, report = build.judge(recs, lambda _rid: case)
+    assert {i.step_N for i in infos.values()} == {STEP}
+    assert nightly == cl.counts(report[""])
+    c2 = next(r for r in report[""] if r.id == "C2")
+    assert c2.holds is not None  # the PID's steady-state error is judged in % of the step
+    steps = {rid: i.step_N for rid, i in infos.items()}
+    pid = next(r for r in recs if r.controller == "pid")
+    row = tables.metric_tables([pid], steps)[0].rows[0]
+    e_ss = 100 * pid.metrics["steady_state_error_N"] / STEP
+    assert row[2 + [c.key for c in tables.METRIC_COLUMNS].index("ss_error_pct")] == f"{e_ss:+.3f}"

@@ -57,6 +57,16 @@ def sampled_figures(f: Any, out_dir: Path, say: Progress) -> list[Drawn]:
     return drawn
 
 
+def judge(
+    records: Sequence[RunRecord], case: Callable[[str], Mapping[str, Any]]
+) -> tuple[dict[str, cl.CaseInfo], dict[str, cl.Evidence], dict[str, list[cl.ClaimResult]]]:
+    """(case info by run id, claim sets, their verdicts) of the listed runs; ``case`` gives
+    a run's stored case dict (the nightly history judges with the same CaseInfo.from_case)."""
+    infos = {r.run_id: cl.CaseInfo.from_case(case(r.run_id)) for r in records}
+    sets = cl.split_sets(records, infos)
+    return infos, sets, {s: cl.evaluate_claims(ev) for s, ev in sets.items()}
+
+
 def _write(path: Path, text: str) -> Path:
     path.write_text(text, encoding="utf-8")
     return path
@@ -102,10 +112,8 @@ def _read_and_draw(
     out.mkdir(parents=True, exist_ok=True)
     reader = Reader(f)
     say(f"reading {results_path}: {len(records)} listed runs")
-    infos = {r.run_id: cl.CaseInfo.from_case(reader.case(r.run_id)) for r in records}
-    sets = cl.split_sets(records, infos)
     say("judging the claims of CLAIMS.md")
-    claim_sets = {s: cl.evaluate_claims(ev) for s, ev in sets.items()}
+    infos, sets, claim_sets = judge(records, reader.case)
     items, notes = plan(reader, records, sets, out)
     drawn = _draw(items, say, notes)
     drawn += sampled_figures(f, out, say)
