@@ -23,7 +23,8 @@ from typing import Any
 
 from ehbench import store
 from ehbench.analysis import claims
-from ehbench.analysis.regress import Comparison, Run
+from ehbench.analysis.baseline import Run
+from ehbench.analysis.comparison import Comparison
 from ehbench.core.clock import now_iso, parse_iso
 from ehbench.core.codec import decode_float, encode_float
 from ehbench.core.errors import EhbenchError
