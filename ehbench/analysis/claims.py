@@ -21,6 +21,7 @@ Conventions (``docs/report.md``):
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -374,18 +375,36 @@ def _three(ev: Evidence) -> dict[str, RunRecord]:
     return {k: by_controller(ev, k) for k in ("nlc", "pid", "lsfi")}
 
 
+def _per_kind(runs: Mapping[str, RunRecord], key: str) -> dict[str, float]:
+    return {k: metric(r, key) for k, r in runs.items()}
+
+
+def _beats_all(
+    values: Mapping[str, float], kind: str, better: Callable[[float, float], bool]
+) -> bool:
+    """Whether ``kind``'s value is better than every other kind's."""
+    return all(better(values[kind], v) for k, v in values.items() if k != kind)
+
+
+def _numbers(values: Mapping[str, float], name: str) -> dict[str, float]:
+    return {f"{k}_{name}": _r(v) for k, v in values.items()}
+
+
+def _listing(values: Mapping[str, float], fmt: Callable[[float], str]) -> str:
+    return ", ".join(f"{k.upper()} {fmt(v)}" for k, v in values.items())
+
+
+def _mm(v: float) -> str:
+    return f"{v:.3f}"
+
+
 def check_c3(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
     runs = _three(ev)
-    travel = {k: metric(r, "max_travel_mm") for k, r in runs.items()}
-    peak = {k: metric(r, "peak_current_mA") for k, r in runs.items()}
-    a = all(travel["pid"] > v for k, v in travel.items() if k != "pid")
-    b = all(peak["pid"] > v for k, v in peak.items() if k != "pid")
-    nums = {
-        **{f"{k}_max_travel_mm": _r(v) for k, v in travel.items()},
-        **{f"{k}_peak_current_mA": _r(v) for k, v in peak.items()},
-    }
-    tr = ", ".join(f"{k.upper()} {v:.3f}" for k, v in travel.items())
-    pk = ", ".join(f"{k.upper()} {v:.3f}" for k, v in peak.items())
+    travel, peak = _per_kind(runs, "max_travel_mm"), _per_kind(runs, "peak_current_mA")
+    a = _beats_all(travel, "pid", operator.gt)
+    b = _beats_all(peak, "pid", operator.gt)
+    nums = {**_numbers(travel, "max_travel_mm"), **_numbers(peak, "peak_current_mA")}
+    tr, pk = _listing(travel, _mm), _listing(peak, _mm)
     detail = (
         f"max travel [mm] {tr}: PID largest [{_ok(a)}]; "
         f"peak current [mA] {pk}: PID largest [{_ok(b)}]"
@@ -420,16 +439,16 @@ def check_c4(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
 
 def check_c5(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
     runs = _three(ev)
-    settle = {k: metric(r, "settling_time_s") for k, r in runs.items()}
+    settle = _per_kind(runs, "settling_time_s")
     peak_n, peak_p = metric(runs["nlc"], "peak_current_mA"), metric(runs["pid"], "peak_current_mA")
-    a = all(settle["nlc"] < v for k, v in settle.items() if k != "nlc")
+    a = _beats_all(settle, "nlc", operator.lt)
     b = peak_n < peak_p
     nums = {
-        **{f"{k}_settling_s": _r(v) for k, v in settle.items()},
+        **_numbers(settle, "settling_s"),
         "nlc_peak_current_mA": _r(peak_n),
         "pid_peak_current_mA": _r(peak_p),
     }
-    st = ", ".join(f"{k.upper()} {_ms(v)}" for k, v in settle.items())
+    st = _listing(settle, _ms)
     detail = (
         f"settling {st}: NLC smallest [{_ok(a)}]; peak current NLC {peak_n:.3f} < "
         f"PID {peak_p:.3f} mA [{_ok(b)}]"

@@ -1,16 +1,5 @@
-"""Regression of a study's metrics against a committed baseline, with per-metric tolerances.
-
-A baseline (``baselines/NAME.json``, ``docs/regression.md``) holds the status and every
-metric of each run of a study, at full precision, and the tolerances they are compared with.
-A metric fails when ``|new - baseline| > band`` with ``band = max(abs, rel |baseline|)``;
-NaN against NaN passes, NaN against a number fails. A status change between classes
-(ok, unstable, error) fails; a run of the baseline missing from the new results fails; a new
-run without a baseline is listed and does not fail.
-
-Runs are matched by run id (the content hash of the case); a baseline run whose id is not in
-the new results is then matched by its (study, label) listings, which survives a change
-that rehashes every case (a rig preset edit): such a pair is compared and flagged
-``case changed``.
+"""Regression of a study's metrics against a committed baseline, with per-metric tolerances
+(``docs/regression.md``).
 
 The parts, each importable from here: :mod:`~ehbench.analysis.baseline` (the baseline's
 data and its file), :mod:`~ehbench.analysis.comparison` (matching and comparing, pure),
