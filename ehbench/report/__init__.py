@@ -4,6 +4,9 @@
 and never simulates. The parts are pure: :mod:`~ehbench.report.figures` (data -> matplotlib
 Figure), :mod:`~ehbench.report.tables` (rows of strings, Markdown), :mod:`~ehbench.analysis.claims`
 (CLAIMS.md as functions of the stored metrics), :mod:`~ehbench.report.html` (the page).
+Around them: :mod:`~ehbench.report.cases` (stored cases: windows, labels, the reader),
+:mod:`~ehbench.report.drawing` (drawing and saving each figure) and
+:mod:`~ehbench.report.plan` (which figures a file gets).
 """
 
 from __future__ import annotations
