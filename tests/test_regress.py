@@ -1,6 +1,7 @@
-"""ehbench.analysis.regress and ehbench.analysis.history on synthetic runs: bands, NaN, status, missing and new
-runs, label matching, tolerance overrides, the baseline file (exact round trip, malformed
-files with their key paths), and the history with its trend figure. No simulation."""
+"""ehbench.analysis.regress and ehbench.analysis.history on synthetic runs: bands, NaN,
+status, missing and new runs, label matching, tolerance overrides, the baseline file (exact
+round trip, malformed files with their key paths), and the history with its trend figure.
+No simulation."""
 
 from __future__ import annotations
 
@@ -14,7 +15,6 @@ import pytest
 from typer.testing import CliRunner
 
 from ehbench.analysis import regress as rg
-from ehbench.cli import app
 from ehbench.analysis.history import (
     HistoryError,
     append_history,
@@ -23,6 +23,7 @@ from ehbench.analysis.history import (
     read_history,
     trend_figure,
 )
+from ehbench.cli import app
 from ehbench.sim.metrics import ALL_METRIC_KEYS, METRIC_KEYS
 
 KEYS = ("overshoot_pct", "rise_time_s")
@@ -363,7 +364,7 @@ def test_history_lines_and_trend_figure(tmp_path: Path) -> None:
     assert entries[0]["git_commit"] == "abc" and entries[0]["claims"]["holds"] == 12
     assert entries[2]["regression"]["failures"] == 1
     fig = history_figure(path)
-    assert len(fig.axes) == 6 + 1  # five metrics and the status panel, with its twin axis
+    assert len(fig.axes) == 7 + 1  # six metrics and the status panel, with its twin axis
     assert fig.axes[0].get_title() == "nominal NLC: overshoot"
     assert list(fig.axes[0].lines[0].get_ydata()) == [5.0, 5.0, 5.0]
     assert any(line.get_color() == "red" for line in fig.axes[0].lines)  # the failed night

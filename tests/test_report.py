@@ -22,11 +22,11 @@ import pytest
 from typer.testing import CliRunner
 
 import ehbench.study.runner as runner
-from ehbench.sim.evaluate import trajectory_metrics
 from ehbench.report import figures as fg
+from ehbench.sim.evaluate import trajectory_metrics
 from ehbench.sim.simulate import Trajectory, simulate
-from ehbench.study.spec import load_spec
 from ehbench.store import TraceOptions
+from ehbench.study.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 REPORT_PKG = ROOT / "ehbench" / "report"
@@ -407,7 +407,9 @@ def test_save_is_reproducible(tmp_path):
 
 
 def test_reference_events_and_windows_from_a_stored_case():
-    from ehbench.report.build import case_info, reference_events, windows
+    from ehbench.analysis.case import reference_events
+    from ehbench.analysis.claims import CaseInfo
+    from ehbench.report.cases import windows
 
     case = {
         "reference": {
@@ -426,7 +428,7 @@ def test_reference_events_and_windows_from_a_stored_case():
     assert [e.label for e in ev] == ["apply", "remove"]
     w = windows(case)
     assert w[0].start < 0.1 < w[0].stop <= 0.6 - ev[1].half_width and w[1].stop <= 1.0
-    info = case_info(case)
+    info = CaseInfo.from_case(case)
     assert info.step_N == 3000.0 and info.ports == (2.75e-6,) * 4
     assert info.values["controller.model.beta_e"] == 850e6
     assert windows({"reference": {"kind": "sine"}, "sim": {"duration": 2.0}})[0].stop == 2.0
