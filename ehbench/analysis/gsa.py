@@ -451,18 +451,3 @@ def _table(a: Analysis, r: MetricResult) -> list[str]:
         )
     return out
 
-
-_MOVED_TO_REPORT = frozenset(
-    ("CAPTIONS", "analysis_figures", "caption", "figure_name", "gsa_figures", "mc_figure",
-     "morris_figure", "notes", "sobol_figure")
-)  # fmt: skip
-
-
-def __getattr__(name: str) -> Any:
-    """TEMPORARY: the figures moved to :mod:`ehbench.report.gsa_figures`; this forwards the
-    old names until ``report/build.py`` imports them from there (an upward edge: remove)."""
-    if name in _MOVED_TO_REPORT:
-        from ehbench.report import gsa_figures  # noqa: PLC0415
-
-        return getattr(gsa_figures, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

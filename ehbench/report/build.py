@@ -46,8 +46,8 @@ class ReportSummary:
 
 def sampled_figures(f: Any, out_dir: Path, say: Progress) -> list[Drawn]:
     """Morris, Sobol and Monte Carlo figures of the analyses stored in the file
-    (ehbench.analysis.gsa, which reads /analysis and /metrics only)."""
-    from ehbench.analysis import gsa
+    (ehbench.report.gsa_figures, which reads /analysis and /metrics only)."""
+    from ehbench.report import gsa_figures as gsa
 
     drawn = []
     for a, fig in gsa.analysis_figures(f):
