@@ -22,7 +22,7 @@ import yaml
 from ehbench.identify.estimate import DISPLAY
 
 if TYPE_CHECKING:
-    from ehbench.identify import IdentifyResult
+    from ehbench.identify.result import IdentifyResult
 
 MODEL_ROWS = (("beta_e", "beta"), ("Cv", "Cv"), ("C_L", "C_L"))
 
