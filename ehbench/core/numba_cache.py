@@ -5,13 +5,16 @@ functions from other modules (the closed loop calls the rig model and every cont
 keep running the old code after those modules change. The cache therefore lives in a
 sub-directory named by a hash of every ``ehbench/**/*.py`` that uses numba (an edit to the
 CLI or the store does not recompile the kernels). It must run before numba compiles
-anything, so ``ehbench/__init__.py`` calls :func:`configure` first.
+anything, so ``ehbench/__init__.py`` calls :func:`configure` first. It does not import numba
+(``import ehbench`` stays cheap): numba reads ``NUMBA_CACHE_DIR`` when it is first imported,
+and only a numba imported before ehbench needs ``numba.config.CACHE_DIR`` set as well.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import sys
 from pathlib import Path
 
 
@@ -35,7 +38,7 @@ def configure() -> str:
         return base
     target = str(Path(base) / digest)
     os.environ["NUMBA_CACHE_DIR"] = target
-    import numba  # noqa: PLC0415  (configured after the variable is set)
-
-    numba.config.CACHE_DIR = target
+    numba = sys.modules.get("numba")
+    if numba is not None:  # imported before ehbench: it has read the variable already
+        numba.config.CACHE_DIR = target
     return target
