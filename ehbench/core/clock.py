@@ -16,3 +16,8 @@ def now_iso() -> str:
 def parse_iso(text: str) -> datetime:
     """Inverse of :func:`now_iso` (a timezone-aware UTC datetime); ValueError otherwise."""
     return datetime.strptime(text, ISO_FORMAT).replace(tzinfo=timezone.utc)
+
+
+def today_iso() -> str:
+    """Today's date in UTC, ISO 8601 (``YYYY-MM-DD``): the date part of :func:`now_iso`."""
+    return now_iso()[:10]
