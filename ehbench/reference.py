@@ -16,6 +16,7 @@ tracking studies. Every kind is a frozen dataclass in SI units with
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import MISSING, dataclass
 from typing import Protocol
@@ -43,6 +44,17 @@ def _check_positive(name: str, value: float, unit: str) -> None:
     _check_finite(name, value, unit)
     if not value > 0:
         raise ValueError(f"{name}: {value!r} is not > 0 [{unit}]")
+
+
+def _check_fields(obj: object, positive: tuple[str, ...] = ()) -> None:
+    """Every scalar field of ``obj`` finite and the ``positive`` ones > 0, in declaration
+    order (the unit of each message from the field's declaration)."""
+    for f in dataclasses.fields(obj):  # type: ignore[arg-type]
+        value = getattr(obj, f.name)
+        if isinstance(value, tuple):
+            continue
+        check = _check_positive if f.name in positive else _check_finite
+        check(f.name, value, f.metadata["unit"])
 
 
 def _check_different(name: str, value: float, other_name: str, other: float) -> None:
@@ -149,12 +161,23 @@ class Reference(Protocol):
     def initial_force(self) -> float: ...
 
 
-def _initial(ref: Reference) -> float:
-    return float(ref.evaluate(np.zeros(1))[0][0])
+class _Kind:
+    """What every kind shares: no step events unless it has some, F_d at t = 0."""
+
+    def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+    def steps(self) -> tuple[StepEvent, ...]:
+        """No step events: score the kind with the tracking metrics."""
+        return ()
+
+    def initial_force(self) -> float:
+        """F_d at t = 0 [N]."""
+        return float(self.evaluate(np.zeros(1))[0][0])
 
 
 @dataclass(frozen=True)
-class SmoothStep:
+class SmoothStep(_Kind):
     """Two-level smooth step F0 + (F1 - F0)(1 + tanh((t - t0)/T))/2.
 
     Parameters
@@ -175,10 +198,7 @@ class SmoothStep:
     T: float = fld(MISSING, "s")
 
     def __post_init__(self) -> None:
-        for name in ("F0", "F1"):
-            _check_finite(name, getattr(self, name), "N")
-        _check_finite("t0", self.t0, "s")
-        _check_positive("T", self.T, "s")
+        _check_fields(self, positive=("T",))
         _check_different("F1", self.F1, "F0", self.F0)
 
     def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -192,13 +212,9 @@ class SmoothStep:
         hw = transition_half_width(self.T)
         return (StepEvent(self.t0, self.F0, self.F1, "apply", None, hw),)
 
-    def initial_force(self) -> float:
-        """F_d at t = 0 [N]."""
-        return _initial(self)
-
 
 @dataclass(frozen=True)
-class Tanh:
+class Tanh(_Kind):
     """Eq (39) of the paper taken literally: offset + A_F tanh((t - t0)/T).
 
     It runs from offset - A_F to offset + A_F; its one step event goes between these.
@@ -221,10 +237,7 @@ class Tanh:
     offset: float = fld(0.0, "N")
 
     def __post_init__(self) -> None:
-        _check_finite("A_F", self.A_F, "N")
-        _check_finite("offset", self.offset, "N")
-        _check_finite("t0", self.t0, "s")
-        _check_positive("T", self.T, "s")
+        _check_fields(self, positive=("T",))
         if self.A_F == 0:
             raise ValueError(f"A_F: {self.A_F!r} is not != 0 [N]")
 
@@ -239,13 +252,9 @@ class Tanh:
         lo, hi = self.offset - self.A_F, self.offset + self.A_F
         return (StepEvent(self.t0, lo, hi, "apply", None, transition_half_width(self.T)),)
 
-    def initial_force(self) -> float:
-        """F_d at t = 0 [N] (not exactly offset - A_F unless t0 >> T)."""
-        return _initial(self)
-
 
 @dataclass(frozen=True)
-class Pulse:
+class Pulse(_Kind):
     """Smooth step F0 -> F1 at t_on and back to F0 at t_off (sum of two smooth steps).
 
     Parameters
@@ -269,11 +278,7 @@ class Pulse:
     T: float = fld(MISSING, "s")
 
     def __post_init__(self) -> None:
-        for name in ("F0", "F1"):
-            _check_finite(name, getattr(self, name), "N")
-        _check_finite("t_on", self.t_on, "s")
-        _check_finite("t_off", self.t_off, "s")
-        _check_positive("T", self.T, "s")
+        _check_fields(self, positive=("T",))
         _check_different("F1", self.F1, "F0", self.F0)
         _check_after("t_off", self.t_off, "t_on", self.t_on)
 
@@ -293,13 +298,9 @@ class Pulse:
             StepEvent(self.t_off, self.F1, self.F0, "remove", None, hw),
         )
 
-    def initial_force(self) -> float:
-        """F_d at t = 0 [N]."""
-        return _initial(self)
-
 
 @dataclass(frozen=True)
-class Sine:
+class Sine(_Kind):
     """offset + amplitude sin(2 pi frequency (t - t0) + phase) from t0 on.
 
     Before t0 it holds offset + amplitude sin(phase) with zero derivative, so F_d is
@@ -326,11 +327,7 @@ class Sine:
     t0: float = fld(0.0, "s")
 
     def __post_init__(self) -> None:
-        _check_finite("offset", self.offset, "N")
-        _check_finite("amplitude", self.amplitude, "N")
-        _check_positive("frequency", self.frequency, "Hz")
-        _check_finite("phase", self.phase, "rad")
-        _check_finite("t0", self.t0, "s")
+        _check_fields(self, positive=("frequency",))
 
     def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return F_d [N] and dF_d/dt [N/s] at times ``t`` [s]."""
@@ -340,17 +337,9 @@ class Sine:
         dF = np.where(t >= self.t0, self.amplitude * w * np.cos(arg), 0.0)
         return self.offset + self.amplitude * np.sin(arg), dF
 
-    def steps(self) -> tuple[StepEvent, ...]:
-        """No step events: score a sine with the tracking metrics."""
-        return ()
-
-    def initial_force(self) -> float:
-        """F_d at t = 0 [N]."""
-        return _initial(self)
-
 
 @dataclass(frozen=True)
-class Chirp:
+class Chirp(_Kind):
     """Linear-frequency sweep f0 -> f1 over ``duration`` from t0, about ``offset``.
 
     F_d = offset + amplitude sin(phi(tau)), tau = t - t0, with
@@ -382,12 +371,7 @@ class Chirp:
     duration: float = fld(MISSING, "s")
 
     def __post_init__(self) -> None:
-        _check_finite("offset", self.offset, "N")
-        _check_finite("amplitude", self.amplitude, "N")
-        _check_positive("f0", self.f0, "Hz")
-        _check_positive("f1", self.f1, "Hz")
-        _check_finite("t0", self.t0, "s")
-        _check_positive("duration", self.duration, "s")
+        _check_fields(self, positive=("f0", "f1", "duration"))
 
     def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return F_d [N] and dF_d/dt [N/s] at times ``t`` [s]."""
@@ -400,17 +384,9 @@ class Chirp:
         dF = np.where(active, self.amplitude * np.cos(phi) * dphi, 0.0)
         return self.offset + self.amplitude * np.sin(phi), dF
 
-    def steps(self) -> tuple[StepEvent, ...]:
-        """No step events: score a chirp with the tracking metrics."""
-        return ()
-
-    def initial_force(self) -> float:
-        """F_d at t = 0 [N]."""
-        return _initial(self)
-
 
 @dataclass(frozen=True)
-class Blocks:
+class Blocks(_Kind):
     """Piecewise-constant levels joined by smooth tanh steps of time constant T.
 
     Starts at levels[0]; at times[j] a smooth step to levels[j + 1]. Events alternate
@@ -456,10 +432,6 @@ class Blocks:
             StepEvent(tj, self.levels[j], self.levels[j + 1], LABELS[j % 2], nxt[j], hw)
             for j, tj in enumerate(self.times)
         )
-
-    def initial_force(self) -> float:
-        """F_d at t = 0 [N]."""
-        return _initial(self)
 
 
 def _check_blocks(levels: tuple[float, ...], times: tuple[float, ...]) -> None:

@@ -87,12 +87,27 @@ def g_F(cp: np.ndarray, x: float, pb: float, pt: float, sign: float) -> float:
 
 
 @njit(cache=True)
+def g_floor(cp: np.ndarray) -> float:
+    """The floor that keeps g_F away from zero (pressure at a rail) [N/(s A)]."""
+    return 1e-3 * cp[M_BETA] * cp[M_CV] * cp[M_AB] / cp[M_VB] * math.sqrt(cp[M_PS] - cp[M_PR])
+
+
+@njit(cache=True)
 def linearising_current(cp: np.ndarray, y: np.ndarray, v_cmd: float, sign: float) -> float:
     """Net current (v_cmd - f_F)/g_F, with g_F kept away from zero (pressure at a rail)."""
     g = g_F(cp, y[Y_X], y[Y_PB], y[Y_PT], sign)
-    g_min = 1e-3 * cp[M_BETA] * cp[M_CV] * cp[M_AB] / cp[M_VB] * math.sqrt(cp[M_PS] - cp[M_PR])
-    g = max(g, g_min)
+    g = max(g, g_floor(cp))
     return (v_cmd - f_F(cp, y[Y_X], y[Y_V], y[Y_PB], y[Y_PT])) / g
+
+
+@njit(cache=True)
+def signed_output(cp: np.ndarray, cs: np.ndarray, i_net: float) -> float:
+    """The commanded current [A] of a linearising controller: the net current limited to
+    the rated current, its sign kept in cs[0] for the next sample's g_F, plus the offset."""
+    lim = cp[M_IRATED]
+    i_net = min(max(i_net, -lim), lim)
+    cs[0] = 1.0 if i_net >= 0.0 else -1.0
+    return i_net + cp[M_IOFF]
 
 
 @njit(cache=True)
@@ -101,7 +116,4 @@ def step(cp: np.ndarray, cs: np.ndarray, y: np.ndarray) -> float:
     previous sample."""
     e = cp[M_AB] * y[Y_PB] - cp[M_AT] * y[Y_PT] - y[Y_FD]
     i_net = linearising_current(cp, y, y[Y_DFD] - cp[C_KO] * e, cs[0])
-    lim = cp[M_IRATED]
-    i_net = min(max(i_net, -lim), lim)
-    cs[0] = 1.0 if i_net >= 0.0 else -1.0
-    return i_net + cp[M_IOFF]
+    return signed_output(cp, cs, i_net)

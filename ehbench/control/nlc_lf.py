@@ -49,14 +49,12 @@ from ehbench.control.model import (
     M_AT,
     M_CVISC,
     M_FC,
-    M_IOFF,
-    M_IRATED,
     M_MP,
     N_MODEL,
     PlantModel,
     pack_model,
 )  # fmt: skip
-from ehbench.control.nlc import linearising_current
+from ehbench.control.nlc import linearising_current, signed_output
 from ehbench.core.fields import check_bounds, fld
 from ehbench.rig.signals import Y_DFD, Y_FD, Y_FL, Y_PB, Y_PT, Y_TS, Y_V
 
@@ -149,7 +147,4 @@ def step(cp: np.ndarray, cs: np.ndarray, y: np.ndarray) -> float:
     e = y[Y_FL] - y[Y_FD]
     v_cmd = y[Y_DFD] - cp[C_KL] * e + inertia_friction_rate(cp, cs, y)
     i_net = linearising_current(cp, y, v_cmd, cs[S_SIGN])
-    lim = cp[M_IRATED]
-    i_net = min(max(i_net, -lim), lim)
-    cs[S_SIGN] = 1.0 if i_net >= 0.0 else -1.0
-    return i_net + cp[M_IOFF]
+    return signed_output(cp, cs, i_net)

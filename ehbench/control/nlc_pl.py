@@ -30,26 +30,12 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ehbench.control.model import (
-    M_AB,
-    M_BETA,
-    M_CL,
-    M_CV,
-    M_IOFF,
-    M_IRATED,
-    M_PR,
-    M_PS,
-    M_VB,
-    M_VT,
-    N_MODEL,
-    PlantModel,
-    pack_model,
-)  # fmt: skip
+from ehbench.control.model import M_AB, M_BETA, M_CL, M_CV, M_PR, M_PS, M_VB, M_VT, PlantModel
+from ehbench.control.nlc import C_KO, g_floor, signed_output
+from ehbench.control.nlc import initial_state as initial_state  # the same state: sgn(i_v)
+from ehbench.control.nlc import pack as pack  # the same vector (A_p is the model's A_b)
 from ehbench.core.fields import check_bounds, fld
 from ehbench.rig.signals import Y_DFD, Y_FD, Y_PB, Y_PT, Y_V, Y_X
-
-C_KO = N_MODEL
-N_STATE = 1  # previous sign of i_v
 
 
 @dataclass(frozen=True)
@@ -64,15 +50,6 @@ class NLCPLParams:
         if self.model.A_t != self.model.A_b:
             raise ValueError(f"model.A_t: {self.model.A_t!r} != A_b = {self.model.A_b!r}; the "
                              "load-pressure form needs a symmetric actuator [m^2]")  # fmt: skip
-
-
-def pack(params: NLCPLParams, ctx: object = None) -> np.ndarray:
-    """Packed vector: the model values then k_o (A_p is the model's A_b)."""
-    return np.array([*pack_model(params.model), params.k_o], dtype=np.float64)
-
-
-def initial_state(params: object = None, ctx: object = None) -> np.ndarray:
-    return np.ones(N_STATE)
 
 
 @njit(cache=True)
@@ -102,11 +79,6 @@ def step(cp: np.ndarray, cs: np.ndarray, y: np.ndarray) -> float:
     p_l = y[Y_PB] - y[Y_PT]
     e = cp[M_AB] * p_l - y[Y_FD]
     g = g_F_pl(cp, y[Y_X], p_l, cs[0])
-    # the NLC's floor on g_F (pressure at a rail), so both forms agree there as well
-    g_min = 1e-3 * cp[M_BETA] * cp[M_CV] * cp[M_AB] / cp[M_VB] * math.sqrt(cp[M_PS] - cp[M_PR])
-    g = max(g, g_min)
+    g = max(g, g_floor(cp))  # the NLC's floor, so both forms agree at a rail as well
     i_net = (y[Y_DFD] - cp[C_KO] * e - f_F_pl(cp, y[Y_X], y[Y_V], p_l)) / g
-    lim = cp[M_IRATED]
-    i_net = min(max(i_net, -lim), lim)
-    cs[0] = 1.0 if i_net >= 0.0 else -1.0
-    return i_net + cp[M_IOFF]
+    return signed_output(cp, cs, i_net)

@@ -26,8 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ehbench.control.model import M_AB, M_AT, M_IOFF, M_IRATED, N_MODEL, PlantModel, pack_model
-from ehbench.control.nlc import f_F, linearising_current
+from ehbench.control.model import M_AB, M_AT, N_MODEL, PlantModel, pack_model
+from ehbench.control.nlc import f_F, linearising_current, signed_output
 from ehbench.core.fields import check_bounds, fld
 from ehbench.rig.signals import Y_DFD, Y_FD, Y_PB, Y_PT, Y_V, Y_X
 
@@ -93,7 +93,4 @@ def step(cp: np.ndarray, cs: np.ndarray, y: np.ndarray) -> float:
     else:
         v_cmd = y[Y_DFD] - k * math.copysign(1.0, s)
     i_net = linearising_current(cp, y, v_cmd, cs[0])
-    lim = cp[M_IRATED]
-    i_net = min(max(i_net, -lim), lim)
-    cs[0] = 1.0 if i_net >= 0.0 else -1.0
-    return i_net + cp[M_IOFF]
+    return signed_output(cp, cs, i_net)
