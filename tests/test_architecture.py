@@ -86,16 +86,25 @@ def layer_of(module: str, layers: Mapping[str, int] = LAYERS) -> int | None:
     return layers[parts[1]]
 
 
+def _package(module: str) -> str:
+    return module.split(".")[1]
+
+
 def upward_edges(graph: Mapping[str, Iterable[str]],
                  layers: Mapping[str, int] = LAYERS) -> list[str]:  # fmt: skip
-    """``a (layer) -> b (layer)`` for every import of a higher layer."""
+    """``upward import: a (layer) -> b (layer)`` for every import of a higher layer, and
+    ``sideways import: ...`` for one of another package of the same layer (sideways is
+    allowed only inside a package)."""
     found = []
     for src in sorted(graph):
         lo = layer_of(src, layers)
         for dst in sorted(graph[src]):
             hi = layer_of(dst, layers)
-            if lo is not None and hi is not None and hi > lo:
-                found.append(f"{src} (layer {lo}) -> {dst} (layer {hi})")
+            if lo is None or hi is None:
+                continue
+            if hi > lo or (hi == lo and _package(src) != _package(dst)):
+                kind = "upward" if hi > lo else "sideways"
+                found.append(f"{kind} import: {src} (layer {lo}) -> {dst} (layer {hi})")
     return found
 
 
@@ -137,7 +146,7 @@ def cycles(graph: Mapping[str, Iterable[str]]) -> list[list[str]]:
 def violations(graph: Mapping[str, Iterable[str]],
                layers: Mapping[str, int] = LAYERS) -> list[str]:  # fmt: skip
     """Readable lines: every upward edge, then every import cycle."""
-    lines = [f"upward import: {e}" for e in upward_edges(graph, layers)]
+    lines = upward_edges(graph, layers)
     lines += [f"import cycle: {' <-> '.join(c)}" for c in cycles(graph)]
     return lines
 
@@ -153,21 +162,24 @@ def test_every_part_of_the_package_has_a_layer() -> None:
 
 
 def test_checker_reports_upward_edges_and_cycles(tmp_path: Path) -> None:
-    """Negative control: a fake package with an upward edge (function-level, relative) and
-    a cycle between two modules of one layer."""
+    """Negative control: a fake package with an upward edge (function-level, relative), a
+    sideways edge between two packages of one layer and a cycle inside a package."""
     pkg = tmp_path / "fake"
-    for sub in ("core", "sim"):
+    for sub in ("core", "sim", "store"):
         (pkg / sub).mkdir(parents=True)
         (pkg / sub / "__init__.py").write_text("")
     (pkg / "__init__.py").write_text("from fake.sim import a\n")  # the facade: allowed
     (pkg / "core" / "low.py").write_text("def f():\n    from ..sim import a\n")
     (pkg / "sim" / "a.py").write_text("from . import b\n")
     (pkg / "sim" / "b.py").write_text("import fake.sim.a\n")
+    (pkg / "store" / "c.py").write_text("from fake.sim import b\n")  # down: allowed
+    (pkg / "tune.py").write_text("from fake.store import c\n")  # sideways: not allowed
     graph = module_graph(tmp_path, "fake")
     assert graph["fake.core.low"] == {"fake.sim.a"}
-    found = violations(graph, {"core": 0, "sim": 3})
+    found = violations(graph, {"core": 0, "sim": 3, "store": 4, "tune": 4})
     assert found == [
         "upward import: fake.core.low (layer 0) -> fake.sim.a (layer 3)",
+        "sideways import: fake.tune (layer 4) -> fake.store.c (layer 4)",
         "import cycle: fake.sim.a <-> fake.sim.b",
     ]
 
