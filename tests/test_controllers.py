@@ -11,12 +11,12 @@ import pytest
 from ehbench.control import CONTROLLERS, DesignContext, lsfi, nlc, nlc_lf, nlc_pl, pid, smc
 from ehbench.control.linearise import least_controllable_mode, operating_point
 from ehbench.control.model import PlantModel
-from ehbench.rig.signals import N_SIGNALS, Y_DFD, Y_FD, Y_FL, Y_PB, Y_PT, Y_TS, Y_V, Y_X
-from ehbench.sim.evaluate import evaluate
 from ehbench.reference import Pulse
 from ehbench.rig import model as rm
 from ehbench.rig.presets import ideal
 from ehbench.rig.sensors import initial_io, pack_sensors
+from ehbench.rig.signals import N_SIGNALS, Y_DFD, Y_FD, Y_FL, Y_PB, Y_PT, Y_TS, Y_V, Y_X
+from ehbench.sim.evaluate import evaluate
 from ehbench.sim.simulate import CHANNELS, N_CH, closed_loop, simulate
 from ehbench.study.spec import build_case
 

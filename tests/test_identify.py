@@ -19,11 +19,10 @@ import yaml
 from scipy.integrate import solve_ivp
 from typer.testing import CliRunner
 
-from ehbench.core.strict import SpecError
-from ehbench.sim.case import Case, SimSettings
 from ehbench.cli import app
 from ehbench.control import CONTROLLERS
 from ehbench.control.position import PositionChirp, PositionPIParams
+from ehbench.core.strict import SpecError
 from ehbench.identify import (
     experiment_cases,
     identify,
@@ -42,6 +41,7 @@ from ehbench.identify.regressors import (
     spool_response,
 )
 from ehbench.reference import Chirp
+from ehbench.sim.case import Case, SimSettings
 from ehbench.sim.simulate import simulate
 from ehbench.study.spec import load_spec
 

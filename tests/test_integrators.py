@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from ehbench.rig.signals import N_SIGNALS, Y_V, Y_X
-from ehbench.sim.evaluate import evaluate
 from ehbench.rig import model as m
 from ehbench.rig.presets import paper
 from ehbench.rig.sensors import initial_io, measure, pack_sensors
+from ehbench.rig.signals import N_SIGNALS, Y_V, Y_X
+from ehbench.sim.evaluate import evaluate
 from ehbench.sim.simulate import simulate
 
 STEP = 3000.0  # [N], the nominal pulse

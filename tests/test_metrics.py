@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from ehbench.reference import Pulse, StepEvent, rise_time_of_reference
 from ehbench.sim.metrics import (
     ALL_METRIC_KEYS,
     METRIC_KEYS,
@@ -19,7 +20,6 @@ from ehbench.sim.metrics import (
     steady_state_error_N,
     step_metrics,
 )
-from ehbench.reference import Pulse, StepEvent, rise_time_of_reference
 
 DT = 1e-4  # sample period [s]
 T0 = 0.1  # step time, on the grid [s]

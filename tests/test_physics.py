@@ -9,12 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ehbench.sim.case import Case, SimSettings
 from ehbench.control.nlc import NLCParams
-from ehbench.sim.evaluate import evaluate
 from ehbench.reference import Blocks
 from ehbench.rig import model as m
 from ehbench.rig.presets import ideal
+from ehbench.sim.case import Case, SimSettings
+from ehbench.sim.evaluate import evaluate
 from ehbench.sim.simulate import STATUS, simulate
 
 # --- Eq (21): an ideal plant under the NLC follows de/dt = -k_o e ---------------------------
@@ -209,8 +209,8 @@ def test_specimen_hysteresis_state_stays_in_its_bounds(nominal_case):
 def test_case_content_equals_dataclasses_asdict():
     """Case.to_dict (and so every run id) is what dataclasses.asdict gives, for every case of
     the robustness study (tuples, nested dataclasses, every controller kind)."""
-    from ehbench.study.spec import load_spec
     from ehbench.study.groups import expand
+    from ehbench.study.spec import load_spec
 
     spec = load_spec(Path(__file__).resolve().parents[1] / "experiments" / "robustness.yaml")
     cases = [sc.case for sc in expand(spec)]

@@ -14,10 +14,10 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from ehbench.core.strict import SpecError, merge
 from ehbench.cli import app
 from ehbench.control.lsfi import LSFIParams
 from ehbench.control.pid import PIDParams
+from ehbench.core.strict import SpecError, merge
 from ehbench.sim.evaluate import evaluate
 from ehbench.study.spec import load_spec
 from ehbench.tune import (
