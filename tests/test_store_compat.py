@@ -110,7 +110,6 @@ def test_reading_a_results_file_never_loads_numba():
     assert out.stdout.strip() == ""
 
 
-@pytest.mark.xfail(reason="ehbench.core.numba_cache.configure imports numba at package import")
 def test_importing_the_package_and_reading_never_loads_numba():
     code = _NO_NUMBA.split("import ehbench.store", 1)[1]
     env = {**os.environ, "NUMBA_CACHE_DIR": str(ROOT / ".numba_cache")}  # as a fresh shell has it
