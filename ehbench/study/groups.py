@@ -20,62 +20,35 @@ and line.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import itertools
 import json
 import math
 import re
-import typing
 from dataclasses import dataclass
-from functools import cache
 from typing import Any
 
-from ehbench.control import CONTROLLERS
 from ehbench.core.strict import SpecError, merge
 from ehbench.sim.case import Case
-from ehbench.study.spec import Spec, apply_override, build_case, with_line
+from ehbench.study.bases import group_base, parse_controllers
+from ehbench.study.keys import (
+    STRUCTURAL,
+    Axis,
+    Group,
+    Scale,
+    check_key,
+    field_hints,
+    nested,
+    parse_set,
+)
+from ehbench.study.sampling import parse_sampled_group
+from ehbench.study.spec import Spec
 
 MODES = ("grid", "zip", "one_at_a_time")
 GROUP_KEYS = ("description", "mode", "vary", "set", "kind")
-SECTIONS = ("rig", "controller", "reference", "sim")
-STRUCTURAL = ("controller.kind", "reference.kind", "rig.preset")
 MAX_CASES = 100_000  #: a spec expanding to more cases than this is refused
 BASE_STUDY = "base"  #: study name of the base case of a spec without groups
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.@-]*$")
-
-
-@dataclass(frozen=True)
-class Scale:
-    """A factor on the case's own value of a key, after unit conversion [-]."""
-
-    factor: float
-
-
-@dataclass(frozen=True)
-class Axis:
-    """One varied key of a group: its values as written (or Scale factors)."""
-
-    key: str
-    values: tuple[Any, ...]
-    path: str  # spec path of the key, e.g. 'groups.ko.vary.controller.k_o'
-    form: str = ""  # '' (a plain list), 'values' or 'scale'
-
-    def value_path(self, j: int) -> str:
-        """Spec path of value ``j``."""
-        return f"{self.path}.{self.form}[{j}]" if self.form else f"{self.path}[{j}]"
-
-
-@dataclass(frozen=True)
-class Group:
-    """A parsed group: mode, varied axes and fixed overrides (``set``)."""
-
-    name: str
-    mode: str
-    axes: tuple[Axis, ...]
-    fixed: tuple[tuple[str, Any], ...] = ()
-    description: str = ""
-    design: Any = None  # a sampled group's ehbench.study.sampling.Design (None for a grid)
 
 
 @dataclass(frozen=True)
@@ -122,8 +95,6 @@ def _parse_group(spec: Spec, name: Any, body: Any) -> Group:
     if not isinstance(body, dict):
         raise spec.error(path, f"expected a mapping with vary/mode/set, got {body!r}")
     if body.get("kind", "grid") != "grid":  # monte_carlo, sensitivity (or a bad kind)
-        from ehbench.study.sampling import parse_sampled_group
-
         return parse_sampled_group(spec, name, body)
     unknown = [k for k in body if k not in GROUP_KEYS]
     if unknown:
@@ -137,7 +108,7 @@ def _parse_group(spec: Spec, name: Any, body: Any) -> Group:
     if not isinstance(description, str):
         raise spec.error(f"{path}.description", f"expected a string, got {description!r}")
     axes = _parse_vary(spec, path, body)
-    fixed = _parse_set(spec, path, body, axes)
+    fixed = parse_set(spec, path, body, axes)
     if mode == "zip":
         _check_zip(spec, path, axes)
     return Group(name, mode, axes, fixed, description)
@@ -154,17 +125,9 @@ def _parse_vary(spec: Spec, path: str, body: dict[str, Any]) -> tuple[Axis, ...]
     return tuple(_parse_axis(spec, f"{path}.vary", key, value) for key, value in vary.items())
 
 
-def _check_key(spec: Spec, path: str, key: Any) -> None:
-    parts = key.split(".") if isinstance(key, str) else []
-    if not parts or parts[0] not in SECTIONS or not all(parts):
-        raise spec.error(
-            path, f"expected a dotted key starting with one of {', '.join(SECTIONS)}, got {key!r}"
-        )
-
-
 def _parse_axis(spec: Spec, vpath: str, key: Any, value: Any) -> Axis:
     path = f"{vpath}.{key}"
-    _check_key(spec, path, key)
+    check_key(spec, path, key)
     form = ""
     if isinstance(value, dict):
         forms = [k for k in value if k in ("values", "scale")]
@@ -194,46 +157,11 @@ def _scale(spec: Spec, axis: Axis, j: int) -> Scale:
     return Scale(float(f))
 
 
-def _parse_set(spec: Spec, path: str, body: dict[str, Any], axes: tuple[Axis, ...]) -> tuple:
-    fixed = body.get("set", {})
-    if not isinstance(fixed, dict):
-        raise spec.error(f"{path}.set", f"expected a mapping of key -> value, got {fixed!r}")
-    absolute = {a.key for a in axes if a.form != "scale"}
-    for key in fixed:
-        _check_key(spec, f"{path}.set.{key}", key)
-        if key in absolute:  # a scale factor on a set value is fine: it scales that value
-            raise spec.error(f"{path}.set.{key}", f"is also varied in {path}.vary")
-    return tuple(fixed.items())
-
-
 def _check_zip(spec: Spec, path: str, axes: tuple[Axis, ...]) -> None:
     lengths = {a.key: len(a.values) for a in axes}
     if len(set(lengths.values())) > 1:
         shown = ", ".join(f"{k}: {n}" for k, n in lengths.items())
         raise spec.error(f"{path}.vary", f"zip needs lists of equal length, got {shown}")
-
-
-def parse_controllers(spec: Spec) -> dict[str, dict[str, Any]]:
-    """The spec's ``controllers`` blocks (kind -> fields), each validated against its kind."""
-    raw = spec.doc.get("controllers", {})
-    if not isinstance(raw, dict):
-        raise spec.error("controllers", f"expected a mapping of kind -> fields, got {raw!r}")
-    blocks: dict[str, dict[str, Any]] = {}
-    for kind, block in raw.items():
-        path = f"controllers.{kind}"
-        if kind not in CONTROLLERS:
-            raise spec.error(path, f"{kind!r} is not one of {', '.join(CONTROLLERS)}")
-        block = {} if block is None else block
-        if not isinstance(block, dict) or "kind" in block:
-            raise spec.error(
-                path, f"expected a mapping of {kind} fields (without kind), got {block!r}"
-            )
-        try:
-            merge(CONTROLLERS[kind].params_cls, block, path)
-        except SpecError as exc:
-            raise with_line(exc, spec.lines) from None
-        blocks[kind] = block
-    return blocks
 
 
 # --- expansion ------------------------------------------------------------------------
@@ -299,7 +227,7 @@ def _study_case(
     struct = tuple((a, j) for a, j in assign if a.key in STRUCTURAL)
     memo = tuple((a.key, repr(a.values[j])) for a, j in struct)
     if memo not in bases:
-        bases[memo] = _group_base(spec, blocks, group, struct)
+        bases[memo] = group_base(spec, blocks, group, struct)
     case = bases[memo]
     rest = [(a, j) for a, j in assign if a.key not in STRUCTURAL]
     for a, j in [p for p in rest if not isinstance(p[0].values[p[1]], Scale)]:
@@ -313,59 +241,15 @@ def _study_case(
     return StudyCase(group.name, position, label, params, given, case, case.run_id())
 
 
-def _group_base(spec: Spec, blocks: dict, group: Group, struct: tuple) -> Case:
-    """The group's base case for given structural values: kind block, ``set``, structure."""
-    doc = {k: copy.deepcopy(v) for k, v in spec.doc.items() if k not in ("groups", "controllers")}
-    fixed = dict(group.fixed)
-    values = {a.key: a.values[j] for a, j in struct}
-    kind = values.get("controller.kind", fixed.get("controller.kind", spec.base.controller_kind))
-    if isinstance(kind, str) and kind != spec.base.controller_kind:
-        doc["controller"] = {"kind": kind, **copy.deepcopy(blocks.get(kind, {}))}
-    try:
-        for key, value in [*fixed.items(), *values.items()]:
-            apply_override(doc, key, copy.deepcopy(value))
-        return build_case(doc)
-    except SpecError as exc:
-        raise _locate(spec, group, struct, kind, exc) from None
-
-
-def _locate(spec: Spec, group: Group, struct: tuple, kind: Any, exc: SpecError) -> SpecError:
-    """Prefix an error of a group's base case with where in the spec its cause is written."""
-    epath = str(exc).split(": ", 1)[0]
-
-    def under(key: str) -> bool:
-        return epath == key or epath.startswith((key + ".", key + "["))
-
-    where = next((f"groups.{group.name}.set.{k}" for k, _ in group.fixed if under(k)), "")
-    where = where or next((a.value_path(j) for a, j in struct if under(a.key)), "")
-    if not where and kind != spec.base.controller_kind and under("controller"):
-        where = f"controllers.{kind}" + epath[len("controller") :]
-    where = where or f"groups.{group.name}"
-    return SpecError(f"{where}: {exc}{spec.where(where)}")
-
-
-def _nested(key: str, value: Any) -> tuple[str, Any]:
-    """'controller.model.beta_e', v -> ('controller', {'model': {'beta_e': v}})."""
-    section, *parts = key.split(".")
-    for part in reversed(parts):
-        value = {part: value}
-    return section, value
-
-
 def _apply(spec: Spec, case: Case, axis: Axis, j: int, value: Any) -> Case:
     """The case with ``axis.key`` set to ``value`` (strictly validated, units converted)."""
-    section, data = _nested(axis.key, value)
+    section, data = nested(axis.key, value)
     try:
         new = merge(getattr(case, section), data, section)
     except SpecError as exc:
         where = axis.value_path(j)
         raise SpecError(f"{where}: {exc}{spec.where(where)}") from None
     return dataclasses.replace(case, **{section: new})
-
-
-@cache
-def _hints(cls: type) -> dict[str, Any]:
-    return typing.get_type_hints(cls)
 
 
 def _walk(case: Case, key: str) -> tuple[Any, Any]:
@@ -381,7 +265,7 @@ def _walk(case: Case, key: str) -> tuple[Any, Any]:
         if part not in names:
             raise SpecError(f"{path}.{part}: unknown key (expected one of {', '.join(names)})")
         cls: Any = type(obj)
-        obj, tp, path = getattr(obj, part), _hints(cls)[part], f"{path}.{part}"
+        obj, tp, path = getattr(obj, part), field_hints(cls)[part], f"{path}.{part}"
     return obj, tp
 
 

@@ -1,11 +1,11 @@
 """Sampled study kinds: ``monte_carlo`` (seeded distributions) and ``sensitivity`` (SALib's
-Morris and Sobol designs), parsed from a spec group into a zip :class:`ehbench.study.groups.Group`.
+Morris and Sobol designs), parsed from a spec group into a zip :class:`ehbench.study.keys.Group`.
 
 A sampled group is a design: a sample matrix (one row per case, one column per dotted key)
 that is a pure function of the group (its keys, distributions or bounds), its ``seed`` and
 its ``n``. :func:`parse_sampled_group` validates the group strictly (key paths and lines in
 every error), draws the matrix and returns a ``zip`` group whose axes hold the sampled
-values (SI numbers, or :class:`ehbench.study.groups.Scale` factors with ``scale: true``), so the
+values (SI numbers, or :class:`ehbench.study.keys.Scale` factors with ``scale: true``), so the
 cases are built, labelled, hashed and stored exactly like those of a grid. The row of a case
 is its ``position`` in the group; :mod:`ehbench.analysis.gsa` analyses the stored metrics in that
 order. ``docs/spec-format.md`` ("Sampled groups") describes the format.
@@ -29,17 +29,16 @@ import numpy as np
 from ehbench.core.strict import SpecError, merge
 from ehbench.core.units import to_si
 from ehbench.sim.metrics import ALL_METRIC_KEYS
-from ehbench.study.groups import (
+from ehbench.study.bases import group_base, parse_controllers
+from ehbench.study.keys import (
     STRUCTURAL,
     Axis,
     Group,
     Scale,
-    _check_key,
-    _group_base,
-    _hints,
-    _nested,
-    _parse_set,
-    parse_controllers,
+    check_key,
+    field_hints,
+    nested,
+    parse_set,
 )
 from ehbench.study.spec import Spec
 
@@ -203,8 +202,8 @@ def parse_sampled_group(spec: Spec, name: str, body: dict[str, Any]) -> Group:
     description = body.get("description", "")
     if not isinstance(description, str):
         raise spec.error(f"{path}.description", f"expected a string, got {description!r}")
-    fixed = _parse_set(spec, path, body, ())
-    base = _group_base(spec, parse_controllers(spec), Group(name, "zip", (), fixed), ())
+    fixed = parse_set(spec, path, body, ())
+    base = group_base(spec, parse_controllers(spec), Group(name, "zip", (), fixed), ())
     common = (_integer(spec, body, path, "n", 1), _integer(spec, body, path, "seed", 0))
     metrics = _metrics(spec, body, path)
     if kind == "monte_carlo":
@@ -258,7 +257,7 @@ def _field(case: Any, key: str) -> tuple[float, dataclasses.Field]:
         value, at = getattr(obj, part), f"{at}.{part}"
         if j == len(parts) - 1:
             cls: Any = type(obj)
-            if _hints(cls)[part] is not float:
+            if field_hints(cls)[part] is not float:
                 raise SpecError(f"{key}: a sampled key must be a real-valued field, got {value!r}")
             return float(value), names[part]
         obj = value
@@ -267,7 +266,7 @@ def _field(case: Any, key: str) -> tuple[float, dataclasses.Field]:
 
 def _check_sampled_key(spec: Spec, path: str, key: Any, base: Any) -> tuple[float, str]:
     """(base value [SI], unit) of a sampled key."""
-    _check_key(spec, path, key)
+    check_key(spec, path, key)
     if key in STRUCTURAL:
         raise spec.error(path, f"{key} is a name; only real-valued fields can be sampled")
     try:
@@ -398,7 +397,7 @@ def _bounds(
     if not lo < hi:
         raise spec.error(f"{where}[1]", f"must be > low ({lo!r}), got {hi!r}")
     for j, end in enumerate((lo, hi)):  # the key's own bounds hold at both ends
-        section, data = _nested(key, end * value if scale else end)
+        section, data = nested(key, end * value if scale else end)
         try:
             merge(getattr(base, section), data, section)
         except SpecError as exc:
