@@ -1,22 +1,60 @@
 """The ``ehbench`` command line: each command translates its arguments into one library call.
 
 Bad input (a spec, an override, a path) prints one line ``ehbench: error: ...`` naming the key
-path and what was expected, and exits with code 2; no traceback.
+path and what was expected, and exits with code 2 (1 for a run that could not go on); no
+traceback. One handler does it for every command: any :class:`ehbench.core.errors.EhbenchError`
+(exit code: its ``exit_code``), and the foreign errors a command names in ``also=``.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import math
-import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, TypeVar
 
 import typer
 
-from ehbench.core.strict import SpecError
+from ehbench.core.errors import EhbenchError
 
-app = typer.Typer(
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def reported(fn: F, also: tuple[type[Exception], ...] = ()) -> F:
+    """The command with its errors reported on one line: ``ehbench: error: <message>`` on
+    stderr, exit code ``exc.exit_code`` (2 for the foreign errors in ``also``)."""
+
+    @functools.wraps(fn)
+    def command(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return fn(*args, **kwargs)
+        except typer.Exit:  # a RuntimeError too: not one of also's
+            raise
+        except (EhbenchError, *also) as exc:
+            typer.echo(f"ehbench: error: {exc}", err=True)
+            raise typer.Exit(exc.exit_code if isinstance(exc, EhbenchError) else 2) from None
+
+    return command  # type: ignore[return-value]
+
+
+class _Typer(typer.Typer):
+    """A Typer whose commands report their errors through :func:`reported`."""
+
+    def command(  # type: ignore[override]
+        self, *args: Any, also: tuple[type[Exception], ...] = (), **kwargs: Any
+    ) -> Callable[[F], F]:
+        register = super().command(*args, **kwargs)
+
+        def decorator(fn: F) -> F:
+            register(reported(fn, also))
+            return fn
+
+        return decorator
+
+
+app = _Typer(
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
@@ -61,12 +99,9 @@ def simulate(
     from ehbench.sim.evaluate import evaluate, write_trajectory
     from ehbench.study.spec import load_spec
 
-    try:
-        case = load_spec(spec, set_ or []).base
-        if out is not None and out.suffix not in (".npz", ".csv"):
-            raise SpecError(f"--out {out}: expected a .npz or .csv file")
-    except SpecError as exc:
-        fail(str(exc))
+    case = load_spec(spec, set_ or []).base
+    if out is not None and out.suffix not in (".npz", ".csv"):
+        fail(f"--out {out}: expected a .npz or .csv file")
     traj, metrics = evaluate(case)
     if out is not None:
         write_trajectory(traj, out)
@@ -93,11 +128,8 @@ def tune(
         fail(f"--controller {controller!r}: only {', '.join(map(repr, TUNERS))} can be tuned")
     sets = "".join(f" --set {item}" for item in set_ or [])
     command = f"ehbench tune {spec} --controller {controller}{sets}"
-    try:
-        loaded = load_spec(spec, set_ or [])
-        result = TUNERS[controller](loaded.base)
-    except SpecError as exc:
-        fail(str(exc))
+    loaded = load_spec(spec, set_ or [])
+    result = TUNERS[controller](loaded.base)
     text = result_yaml(result, command, provenance(loaded, command))
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -108,7 +140,7 @@ def tune(
         raise typer.Exit(1)
 
 
-# --- studies: validate, run, metrics, show (ehbench.study.groups, ehbench.study.runner, ehbench.store) ---
+# --- studies: validate, run, analyse, metrics, show (ehbench.study, ehbench.console) ---
 
 
 @app.command()
@@ -117,16 +149,12 @@ def validate(
     set_: SetOpt = None,
 ) -> None:
     """Check a spec strictly and list its cases: how many, and a table of them."""
+    from ehbench.console import print_cases
     from ehbench.study.groups import expand
-    from ehbench.study.runner import print_cases
     from ehbench.study.spec import load_spec
 
-    try:
-        loaded = load_spec(spec, set_ or [])
-        cases = expand(loaded)
-    except SpecError as exc:
-        fail(str(exc))
-    print_cases(loaded, cases)
+    loaded = load_spec(spec, set_ or [])
+    print_cases(loaded, expand(loaded))
 
 
 OutOpt = Annotated[
@@ -150,7 +178,21 @@ SchedulerOpt = Annotated[
 ]
 
 
-@app.command()
+def analyse_sampled(spec: Any, out: Path) -> list[str]:
+    """The analysis step after a completed run: store the analyses of the spec's sampled
+    groups that are missing or stale (:func:`ehbench.analysis.gsa.refresh`, under the
+    output's lock); returns the studies written."""
+    from ehbench.analysis import gsa
+    from ehbench.store import lock
+
+    designs = gsa.designs_of(spec)
+    if not designs:
+        return []
+    with lock(out):
+        return gsa.refresh(out, designs)
+
+
+@app.command(also=(ValueError,))
 def run(
     spec: Annotated[Path, typer.Argument(help="Study spec (YAML).")],
     out: OutOpt = None,
@@ -171,19 +213,16 @@ def run(
     """Run a study: every case not yet in the results file, on all cores; resumable."""
     import signal
 
-    from ehbench.store import ResultsError, TraceOptions
-    from ehbench.study.backends import BackendError, check
-    from ehbench.study.runner import RichProgress, RunError, RunOptions, print_summary, run_study
+    from ehbench.console import RichProgress, print_summary
+    from ehbench.store import TraceOptions
+    from ehbench.study.backends import check
+    from ehbench.study.runner import RunOptions, run_study
     from ehbench.study.spec import load_spec
 
-    try:
-        loaded = load_spec(spec, set_ or [])
-        trace_opts = TraceOptions(traces, channels, float32)
-        opts = RunOptions(jobs, force, fail_fast, trace_opts, chunk, commit_every, backend,
-                          scheduler)  # fmt: skip
-        check(backend, scheduler)
-    except (SpecError, ValueError, BackendError) as exc:
-        fail(str(exc))
+    loaded = load_spec(spec, set_ or [])
+    trace_opts = TraceOptions(traces, channels, float32)  # ValueError: reported (also=)
+    opts = RunOptions(jobs, force, fail_fast, trace_opts, chunk, commit_every, backend, scheduler)
+    check(backend, scheduler)
     target = out if out is not None else Path("results") / f"{loaded.name}.h5"
 
     def _interrupt(*_: Any) -> None:
@@ -192,11 +231,8 @@ def run(
     previous = signal.signal(signal.SIGTERM, _interrupt)  # a terminated job stops like Ctrl-C
     try:
         summary = run_study(loaded, target, opts, RichProgress())
-    except (SpecError, ResultsError, BackendError) as exc:
-        fail(str(exc))
-    except RunError as exc:
-        typer.echo(f"ehbench: error: {exc}", err=True)
-        raise typer.Exit(1) from None
+        if not (summary.interrupted or summary.stopped):
+            analyse_sampled(loaded, target)
     except KeyboardInterrupt:
         typer.echo("ehbench: interrupted; finished runs are kept, run again to go on", err=True)
         raise typer.Exit(130) from None
@@ -206,7 +242,7 @@ def run(
     raise typer.Exit(summary.exit_code)
 
 
-@app.command()
+@app.command(also=(ImportError,))
 def analyse(
     results: Annotated[
         Path, typer.Argument(help="Results file (HDF5) of a study with sampled groups.")
@@ -224,13 +260,9 @@ def analyse(
 ) -> None:
     """Morris / Sobol indices and Monte Carlo summaries of the sampled studies, from the stored
     metrics; stored in /analysis of the file and printed (docs/spec-format.md)."""
-    from ehbench.analysis.gsa import GsaError, analyse_file, format_analyses
-    from ehbench.store import ResultsError
+    from ehbench.analysis.gsa import analyse_file, format_analyses
 
-    try:
-        analyses = analyse_file(results, study or [], metric or [])
-    except (SpecError, ResultsError, GsaError, ImportError) as exc:
-        fail(str(exc))
+    analyses = analyse_file(results, study or [], metric or [])
     if not analyses:
         fail(f"{results}: no sampled (monte_carlo, sensitivity) study to analyse")
     if as_json:
@@ -248,31 +280,23 @@ def metrics(
     study: Annotated[str | None, typer.Option("--study", help="Only this study.")] = None,
 ) -> None:
     """Print the metrics of a results file (a table, or JSON / CSV / Markdown)."""
-    from ehbench.store import ResultsError
-    from ehbench.study.runner import print_metrics
+    from ehbench.console import print_metrics
 
     chosen = [name for name, on in (("json", as_json), ("csv", as_csv), ("md", as_md)) if on]
     if len(chosen) > 1:
         fail(f"--{' and --'.join(chosen)}: choose one output format")
-    try:
-        print_metrics(results, chosen[0] if chosen else "table", study)
-    except ResultsError as exc:
-        fail(str(exc))
+    print_metrics(results, chosen[0] if chosen else "table", study)
 
 
 @app.command()
 def show(results: Annotated[Path, typer.Argument(help="Results file (HDF5).")]) -> None:
     """What a results file holds: studies, counts by status, provenance."""
-    from ehbench.store import ResultsError
-    from ehbench.study.runner import print_show
+    from ehbench.console import print_show
 
-    try:
-        print_show(results)
-    except ResultsError as exc:
-        fail(str(exc))
+    print_show(results)
 
 
-@app.command()
+@app.command(also=(OSError,))
 def report(
     results: Annotated[Path, typer.Argument(help="Results file (HDF5).")],
     out: Annotated[
@@ -290,29 +314,25 @@ def report(
     """Figures (Figs 4-8, sensitivity), metric tables, the claims table and index.html from a
     results file; reads the file only, never simulates (docs/report.md)."""
     from ehbench.report.build import build_report
-    from ehbench.store import ResultsError
 
     def progress(line: str) -> None:
         if not quiet:
             typer.echo(f"report: {line}")
 
-    try:
-        s = build_report(results, out, progress, history)
-    except (ResultsError, OSError) as exc:
-        fail(str(exc))
+    s = build_report(results, out, progress, history)
     verdicts = "; ".join(f"claims{k or ''}: {v['holds']} hold, {v['does not hold']} do not, "
                          f"{v['undecided']} undecided" for k, v in s.claims.items())  # fmt: skip
     typer.echo(f"report: {s.out_dir / 'index.html'} ({len(s.files)} files, {s.elapsed_s:.1f} s)"
                f"{'; ' + verdicts if verdicts else ''}")  # fmt: skip
 
 
-# --- regression: regress, baseline update (ehbench.analysis.regress, ehbench.analysis.history) ---------------
+# --- regression: regress, baseline update (ehbench.analysis.regress, .history) ---
 
 BaselineOpt = Annotated[Path, typer.Option("--baseline", help="Baseline file (JSON), e.g. "
                                            "baselines/smoke.json.")]  # fmt: skip
 
 
-@app.command()
+@app.command(also=(OSError,))
 def regress(
     results: Annotated[Path, typer.Argument(help="Results file (HDF5).")],
     baseline: BaselineOpt,
@@ -336,49 +356,42 @@ def regress(
     ] = None,  # fmt: skip
 ) -> None:
     """Compare results with a baseline: exit 0 pass, 1 regression, 2 error (docs/regression.md)."""
-    from ehbench.analysis.history import HistoryError, record
-    from ehbench.analysis.regress import FORMATS, BaselineError, regress_files
-    from ehbench.store import ResultsError
+    from ehbench.analysis.history import record
+    from ehbench.analysis.regress import FORMATS, regress_files
 
     if as_md and as_json:
         fail("--md and --json: choose one output format")
     if trend is not None and history is None:
         fail("--trend: needs --history (the figure is drawn from the history)")
-    try:
-        comparison, runs, prov = regress_files(results, baseline)
-        fmt = FORMATS["md" if as_md else "json" if as_json else "text"]
-        typer.echo(fmt(comparison, str(results), str(baseline), show_all), nl=False)
-        if history is not None:
-            record(history, trend, results, runs, prov, comparison, str(baseline))
-    except (BaselineError, ResultsError, HistoryError, OSError) as exc:
-        fail(str(exc))
+    comparison, runs, prov = regress_files(results, baseline)
+    fmt = FORMATS["md" if as_md else "json" if as_json else "text"]
+    typer.echo(fmt(comparison, str(results), str(baseline), show_all), nl=False)
+    if history is not None:
+        record(history, trend, results, runs, prov, comparison, str(baseline))
     raise typer.Exit(0 if comparison.passed else 1)
 
 
-baseline_app = typer.Typer(no_args_is_help=True, help="Regression baselines (docs/regression.md).")
+baseline_app = _Typer(no_args_is_help=True, help="Regression baselines (docs/regression.md).")
 app.add_typer(baseline_app, name="baseline")
 
 
-@baseline_app.command("update")
+@baseline_app.command("update", also=(OSError,))
 def baseline_update(
     results: Annotated[Path, typer.Argument(help="Results file (HDF5).")],
     baseline: BaselineOpt,
 ) -> None:
     """Write the baseline from a results file (full precision, tolerances kept); say what
     changed."""
-    from ehbench.analysis.regress import BaselineError, update_file
-    from ehbench.store import ResultsError
+    from ehbench.analysis.regress import update_file
 
-    try:
-        lines = update_file(results, baseline)
-    except (BaselineError, ResultsError, OSError) as exc:
-        fail(str(exc))
+    lines = update_file(results, baseline)
     typer.echo(f"{baseline}: updated from {results}")
     for line in lines:
         typer.echo(f"  {line}")
 
 
-@app.command()
+# an experiment that failed (RuntimeError) or a hold too short (ValueError): one line, exit 2
+@app.command(also=(RuntimeError, ValueError))
 def identify(
     spec: Annotated[Path, typer.Argument(help="Identification spec (experiments/identify.yaml).")],
     out: Annotated[
@@ -396,16 +409,10 @@ def identify(
     """Grey-box identification of beta_e, Cv and C_L from position chirps (paper appendix)."""
     from ehbench.identify import format_table, identify, load_identify_spec, write_outputs
 
-    try:
-        loaded = load_identify_spec(spec, set_ or [])
-        if out is not None and out.suffix not in (".yaml", ".yml"):
-            raise SpecError(f"--out {out}: expected a .yaml file")
-    except SpecError as exc:
-        fail(str(exc))
-    try:
-        result = identify(loaded)
-    except (RuntimeError, ValueError) as exc:  # an experiment failed, or a hold too short
-        fail(str(exc))
+    loaded = load_identify_spec(spec, set_ or [])
+    if out is not None and out.suffix not in (".yaml", ".yml"):
+        fail(f"--out {out}: expected a .yaml file")
+    result = identify(loaded)
     paths = write_outputs(result, out or Path("results") / f"{loaded.name}.model.yaml")
     typer.echo(format_table(result))
     typer.echo("wrote " + ", ".join(str(p) for p in paths.values()))
@@ -413,8 +420,4 @@ def identify(
 
 def main(argv: list[str] | None = None) -> Any:
     """Console entry point."""
-    try:
-        return app(args=argv, standalone_mode=True)
-    except SpecError as exc:  # a library call raised late: still one line, exit 2
-        typer.echo(f"ehbench: error: {exc}", err=True)
-        sys.exit(2)
+    return app(args=argv, standalone_mode=True)

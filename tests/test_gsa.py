@@ -21,7 +21,7 @@ from typer.testing import CliRunner
 
 from ehbench.analysis import gsa
 from ehbench.study import runner
-from ehbench.cli import app
+from ehbench.cli import analyse_sampled, app
 from ehbench.sim.metrics import ALL_METRIC_KEYS
 from ehbench.study.runner import RunOptions, run_study
 from ehbench.study.sampling import Design
@@ -110,7 +110,10 @@ def _run(tmp_path: Path, groups: str, monkeypatch, name="g", evaluate=fake_evalu
     out = tmp_path / f"{name}.h5"
     monkeypatch.setattr(runner, "evaluate", evaluate)
     opts = RunOptions(n_jobs=1, traces=TraceOptions(mode="none"))
-    summary = run_study(load_spec(path, list(sets)), out, opts)
+    spec = load_spec(path, list(sets))
+    summary = run_study(spec, out, opts)
+    if not (summary.interrupted or summary.stopped):  # the analysis step of `ehbench run`
+        analyse_sampled(spec, out)
     return out, summary
 
 

@@ -11,10 +11,7 @@ import h5py
 import numpy as np
 import pytest
 
-from ehbench.study import runner
 from ehbench.sim.evaluate import evaluate as real_evaluate
-from ehbench.study.runner import RunOptions, resolve_chunk, resolve_jobs, run_case, run_study
-from ehbench.study.spec import load_spec
 from ehbench.store import (
     Journal,
     ResultsError,
@@ -24,7 +21,11 @@ from ehbench.store import (
     read_table,
     read_trajectory,
 )
+from ehbench.study import runner
 from ehbench.study.groups import expand, unique_cases
+from ehbench.study.runner import RunOptions, run_case, run_study
+from ehbench.study.schedule import resolve_chunk, resolve_jobs
+from ehbench.study.spec import load_spec
 
 SPEC = """\
 name: {name}
@@ -269,7 +270,7 @@ def test_a_broken_pool_keeps_what_finished_and_says_so(tmp_path, monkeypatch):
     ("n", "largest", "jobs"), [(200, 25, 2), (13, 4, 2), (1000, 64, 4), (1, 5, 2)]
 )
 def test_guided_chunks_cover_every_case_and_end_small(n, largest, jobs):
-    from ehbench.study.runner import chunk_sizes
+    from ehbench.study.schedule import chunk_sizes
 
     sizes = chunk_sizes(n, largest, jobs, fixed=False)
     assert sum(sizes) == n and max(sizes) <= largest

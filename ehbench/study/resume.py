@@ -1,0 +1,84 @@
+"""Resuming a study: what the output already holds. Refuses an output of another spec
+(unless --force), commits the journal of an interrupted run as its own session, and tells
+which stored runs count as done and whether the file's listing must be rewritten."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from ehbench import store
+from ehbench.sim.metrics import ALL_METRIC_KEYS
+from ehbench.store import Journal, ResultsError
+from ehbench.study.provenance import root_attrs
+
+if TYPE_CHECKING:
+    from ehbench.study.spec import Spec
+
+
+def check_output(out: Path, spec: Spec, force: bool) -> dict[str, Any] | None:
+    """The existing output's contents; refuse one from another spec unless --force."""
+    try:
+        info = store.inspect_output(out)
+    except ResultsError as exc:
+        if force:
+            return None
+        raise ResultsError(f"{exc}; use --force to replace it") from None
+    if info is not None and info["spec_name"] != spec.name and not force:
+        raise ResultsError(
+            f"{out}: made from spec {info['spec_name']!r}, not {spec.name!r}; "
+            f"use --force to overwrite it or -o another file"
+        )
+    return None if force else info
+
+
+def current(info: dict[str, Any] | None) -> bool:
+    """Whether the output's runs have this version's metric keys (else none is kept)."""
+    return info is not None and info["metric_keys"] == tuple(ALL_METRIC_KEYS)
+
+
+def recover(
+    out: Path, spec: Spec, force: bool, info: dict[str, Any] | None, listings: list[store.Listing]
+) -> tuple[dict[str, Any] | None, int]:
+    """Commit the journal of an interrupted run (as its own session); returns the output's
+    contents afterwards and the number of runs recovered."""
+    journal = Journal.recover(out)
+    if journal is None:
+        return info, 0
+    if journal.header.get("spec_name") != spec.name and not force:
+        journal.close()
+        raise ResultsError(
+            f"{journal.path}: left by a run of spec "
+            f"{journal.header.get('spec_name')!r}; use --force"
+        )
+    n = len(journal.index)
+    if force or not n:
+        journal.remove()
+        return info, 0
+    header = {**journal.header, "state": "interrupted"}
+    sessions = (info["sessions"] if info else []) + [header]
+    keep = frozenset(info["runs"]) if info is not None and current(info) else frozenset()
+    root = root_attrs(spec, header, len(listings), len({x.run_id for x in listings}))
+    try:
+        store.commit(out, listings, journal, keep, root, sessions)
+    finally:
+        journal.close()
+    journal.remove()
+    return store.inspect_output(out), n
+
+
+def reusable(info: dict[str, Any] | None) -> dict[str, str]:
+    """Runs of the output that count as done: same metric keys, status not error."""
+    if info is None or not current(info):
+        return {}
+    return {rid: st for rid, st in info["runs"].items() if st != store.ERROR}
+
+
+def index_changed(
+    info: dict[str, Any] | None, listings: list[store.Listing], stored: set[str]
+) -> bool:
+    """Whether the file's listing differs from the spec's (renamed groups, dropped runs)."""
+    if info is None:
+        return True
+    now = [(x.study, x.label, x.run_id) for x in listings if x.run_id in stored]
+    return now != [tuple(r) for r in info["index"]] or bool(stored - {x.run_id for x in listings})

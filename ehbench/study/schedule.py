@@ -1,0 +1,78 @@
+"""Scheduling a run on the cores: how many workers (``-j``), how many cases per task, and the
+sizes of the tasks, from a rough estimate of each case's kernel time."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TypeVar
+
+import joblib
+
+from ehbench.sim.case import Case
+
+#: Rough kernel cost for the auto choices [s per RK4 substep; s per reference-integrator
+#: sample], measured on the two-core development machine.
+COST_RK4_SUBSTEP = 0.35e-6
+COST_REFERENCE_SAMPLE = 1.0e-3
+AUTO_SERIAL_S = 3.0  #: -j auto runs in this process below this much estimated kernel time [s]
+TASK_S = 0.5  #: a task (chunk of cases) aims at no more than this kernel time [s]
+TASKS_PER_WORKER = 4  #: at least this many tasks per worker, for balance at the end
+
+T = TypeVar("T")
+
+
+def estimate_s(case: Case) -> float:
+    """Rough kernel time of a case [s] (for the auto choices only)."""
+    samples = case.sim.duration / case.sim.Ts + 1
+    if case.sim.integrator == "reference":
+        return samples * COST_REFERENCE_SAMPLE
+    return samples * case.sim.substeps * COST_RK4_SUBSTEP
+
+
+def resolve_jobs(requested: int, cases: Sequence[Case]) -> int:
+    """Workers to use: N; -1 all cores (-2 all but one, ...); 0 auto (all cores unless the
+    estimated kernel time is too short to pay for starting a pool)."""
+    cores = joblib.cpu_count()
+    if requested > 0:
+        n = requested
+    elif requested < 0:
+        n = max(1, cores + 1 + requested)
+    else:
+        n = 1 if sum(map(estimate_s, cases)) < AUTO_SERIAL_S else cores
+    return max(1, min(n, len(cases)))
+
+
+def resolve_chunk(requested: int, cases: Sequence[Case], n_jobs: int) -> int:
+    """Largest cases per task: ``--chunk`` if given, else about TASK_S of kernel time, and
+    for a pool at most 1/TASKS_PER_WORKER of a worker's share."""
+    if requested > 0 or not cases:
+        return max(1, requested)
+    per_case = max(sum(map(estimate_s, cases)) / len(cases), 1e-6)
+    by_time = max(1, int(TASK_S / per_case))
+    if n_jobs == 1:
+        return by_time  # in process: chunks only set how often progress and commits happen
+    return max(1, min(by_time, math.ceil(len(cases) / (TASKS_PER_WORKER * n_jobs))))
+
+
+def chunk_sizes(n: int, largest: int, n_jobs: int, fixed: bool) -> list[int]:
+    """Sizes of the tasks for n cases. A pool gets guided sizes, each about the remaining
+    work over 2 n_jobs (at most ``largest``), so that the last tasks are small and no worker
+    waits long for another at the end; one job, or ``--chunk``, gets equal sizes."""
+    if fixed or n_jobs == 1:
+        return [min(largest, n - i) for i in range(0, n, largest)]
+    sizes, left = [], n
+    while left:
+        size = min(largest, max(1, math.ceil(left / (2 * n_jobs))), left)
+        sizes.append(size)
+        left -= size
+    return sizes
+
+
+def split(items: Sequence[T], sizes: Sequence[int]) -> list[list[T]]:
+    """The items cut into consecutive chunks of the given sizes."""
+    chunks, start = [], 0
+    for size in sizes:
+        chunks.append(list(items[start : start + size]))
+        start += size
+    return chunks
