@@ -157,6 +157,7 @@ def validate(
     print_cases(loaded, expand(loaded))
 
 
+ResultsArg = Annotated[Path, typer.Argument(help="Results file (HDF5).")]
 OutOpt = Annotated[
     Path | None, typer.Option("-o", "--out", help="Results file [results/<spec name>.h5].")
 ]
@@ -273,7 +274,7 @@ def analyse(
 
 @app.command()
 def metrics(
-    results: Annotated[Path, typer.Argument(help="Results file (HDF5).")],
+    results: ResultsArg,
     as_json: Annotated[bool, typer.Option("--json", help="A JSON list of runs.")] = False,
     as_csv: Annotated[bool, typer.Option("--csv", help="CSV, one row per case.")] = False,
     as_md: Annotated[bool, typer.Option("--md", help="Markdown tables per study.")] = False,
@@ -289,7 +290,7 @@ def metrics(
 
 
 @app.command()
-def show(results: Annotated[Path, typer.Argument(help="Results file (HDF5).")]) -> None:
+def show(results: ResultsArg) -> None:
     """What a results file holds: studies, counts by status, provenance."""
     from ehbench.console import print_show
 
@@ -298,7 +299,7 @@ def show(results: Annotated[Path, typer.Argument(help="Results file (HDF5).")]) 
 
 @app.command(also=(OSError,))
 def report(
-    results: Annotated[Path, typer.Argument(help="Results file (HDF5).")],
+    results: ResultsArg,
     out: Annotated[
         Path | None,
         typer.Option("-o", "--out", help="Output directory [default: reports/<spec name>/]."),
@@ -334,7 +335,7 @@ BaselineOpt = Annotated[Path, typer.Option("--baseline", help="Baseline file (JS
 
 @app.command(also=(OSError,))
 def regress(
-    results: Annotated[Path, typer.Argument(help="Results file (HDF5).")],
+    results: ResultsArg,
     baseline: BaselineOpt,
     as_md: Annotated[bool, typer.Option("--md", help="Markdown output.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="JSON output.")] = False,
@@ -377,7 +378,7 @@ app.add_typer(baseline_app, name="baseline")
 
 @baseline_app.command("update", also=(OSError,))
 def baseline_update(
-    results: Annotated[Path, typer.Argument(help="Results file (HDF5).")],
+    results: ResultsArg,
     baseline: BaselineOpt,
 ) -> None:
     """Write the baseline from a results file (full precision, tolerances kept); say what

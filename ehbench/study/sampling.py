@@ -29,17 +29,9 @@ import numpy as np
 from ehbench.core.strict import SpecError, merge
 from ehbench.core.units import to_si
 from ehbench.sim.metrics import ALL_METRIC_KEYS
+from ehbench.study import keys
 from ehbench.study.bases import group_base, parse_controllers
-from ehbench.study.keys import (
-    STRUCTURAL,
-    Axis,
-    Group,
-    Scale,
-    check_key,
-    field_hints,
-    nested,
-    parse_set,
-)
+from ehbench.study.keys import STRUCTURAL, Axis, Group, Scale
 from ehbench.study.spec import Spec
 
 SAMPLED_KINDS = ("monte_carlo", "sensitivity")
@@ -202,7 +194,7 @@ def parse_sampled_group(spec: Spec, name: str, body: dict[str, Any]) -> Group:
     description = body.get("description", "")
     if not isinstance(description, str):
         raise spec.error(f"{path}.description", f"expected a string, got {description!r}")
-    fixed = parse_set(spec, path, body, ())
+    fixed = keys.parse_set(spec, path, body, ())
     base = group_base(spec, parse_controllers(spec), Group(name, "zip", (), fixed), ())
     common = (_integer(spec, body, path, "n", 1), _integer(spec, body, path, "seed", 0))
     metrics = _metrics(spec, body, path)
@@ -257,7 +249,7 @@ def _field(case: Any, key: str) -> tuple[float, dataclasses.Field]:
         value, at = getattr(obj, part), f"{at}.{part}"
         if j == len(parts) - 1:
             cls: Any = type(obj)
-            if field_hints(cls)[part] is not float:
+            if keys.field_hints(cls)[part] is not float:
                 raise SpecError(f"{key}: a sampled key must be a real-valued field, got {value!r}")
             return float(value), names[part]
         obj = value
@@ -266,7 +258,7 @@ def _field(case: Any, key: str) -> tuple[float, dataclasses.Field]:
 
 def _check_sampled_key(spec: Spec, path: str, key: Any, base: Any) -> tuple[float, str]:
     """(base value [SI], unit) of a sampled key."""
-    check_key(spec, path, key)
+    keys.check_key(spec, path, key)
     if key in STRUCTURAL:
         raise spec.error(path, f"{key} is a name; only real-valued fields can be sampled")
     try:
@@ -397,7 +389,7 @@ def _bounds(
     if not lo < hi:
         raise spec.error(f"{where}[1]", f"must be > low ({lo!r}), got {hi!r}")
     for j, end in enumerate((lo, hi)):  # the key's own bounds hold at both ends
-        section, data = nested(key, end * value if scale else end)
+        section, data = keys.nested(key, end * value if scale else end)
         try:
             merge(getattr(base, section), data, section)
         except SpecError as exc:
