@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from ehbench.cli import app
+from ehbench.store import provenance, read_table, read_trajectory
 from ehbench.study import backends
 from ehbench.study.backends import BackendError, DaskPool, check
-from ehbench.cli import app
 from ehbench.study.runner import RunOptions, run_study
 from ehbench.study.spec import load_spec
-from ehbench.store import provenance, read_table, read_trajectory
 
 distributed = pytest.importorskip("distributed")
 

@@ -16,13 +16,13 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from ehbench.study import runner
 from ehbench.cli import app
 from ehbench.sim.evaluate import evaluate as real_evaluate
 from ehbench.sim.metrics import ALL_METRIC_KEYS
-from ehbench.study.spec import load_spec
 from ehbench.store import Journal, lock, pending_runs, read_table
+from ehbench.study import runner
 from ehbench.study.groups import expand, unique_cases
+from ehbench.study.spec import load_spec
 
 EXE = Path(sys.executable).with_name("ehbench")
 

@@ -9,10 +9,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from ehbench.core.strict import SpecError
 from ehbench.control import CONTROLLERS
-from ehbench.study.spec import load_spec
+from ehbench.core.strict import SpecError
 from ehbench.study.groups import MAX_CASES, expand, unique_cases
+from ehbench.study.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 
