@@ -65,9 +65,9 @@ def state_scale(case) -> np.ndarray:
 def scipy_loop(case, method: str, rtol: float, atol_scale: float) -> np.ndarray:
     """The closed loop with solve_ivp once per control period; returns the channel data."""
     from ehbench.control import CONTROLLERS, DesignContext
-    from ehbench.rig.signals import N_SIGNALS
     from ehbench.rig import model as m
     from ehbench.rig.sensors import initial_io, pack_sensors
+    from ehbench.rig.signals import N_SIGNALS
     from ehbench.sim.simulate import N_CH, sample_io
 
     entry, Ts = CONTROLLERS[case.controller_kind], case.sim.Ts

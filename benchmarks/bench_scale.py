@@ -70,8 +70,8 @@ groups:
 def kernel_throughput(spec_path: Path) -> float:
     """Single-core ``evaluate`` throughput over KERNEL_SAMPLE of the study's cases [1/s]."""
     from ehbench.sim.evaluate import evaluate
-    from ehbench.study.spec import load_spec
     from ehbench.study.groups import expand
+    from ehbench.study.spec import load_spec
 
     cases = [c.case for c in expand(load_spec(spec_path))[:KERNEL_SAMPLE]]
     for c in cases[:20]:  # warm-up: numba cache loaded

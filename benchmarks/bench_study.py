@@ -140,8 +140,8 @@ def main() -> dict[str, float]:
 
 
 def _traced(spec_obj, out: Path, trace: dict):
-    from ehbench.study.runner import RunOptions, run_study
     from ehbench.store import TraceOptions
+    from ehbench.study.runner import RunOptions, run_study
 
     opts = RunOptions(n_jobs=1, force=True, traces=TraceOptions(**trace))
     run_study(spec_obj, out, opts)

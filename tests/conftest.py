@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from ehbench.sim.case import Case
 from ehbench.control.model import PlantModel
 from ehbench.rig.params import RigParams
+from ehbench.sim.case import Case
 
 ROOT = Path(__file__).resolve().parents[1]
 NOMINAL_SPEC = ROOT / "experiments" / "nominal.yaml"

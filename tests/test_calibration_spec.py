@@ -13,8 +13,8 @@ from typing import Any
 import pytest
 
 from ehbench.analysis.claims import parse_set
-from ehbench.study.spec import load_spec
 from ehbench.study.groups import expand
+from ehbench.study.spec import load_spec
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
 

@@ -32,7 +32,7 @@ NOMINAL = {
     "steady_state_error_N_down": 0.0,
     "peak_current_mA_down": 15.0,
 }
-CLAIMS_MD = Path(__file__).resolve().parents[2] / "shared" / "CLAIMS.md"
+CLAIMS_MD = Path(__file__).resolve().parents[1] / "docs" / "claims.md"
 
 
 def rec(
@@ -441,8 +441,8 @@ def test_no_claim_groups_no_sets():
     assert cl.split_sets([rec("other", "x")]) == {}
 
 
-@pytest.mark.skipif(not CLAIMS_MD.exists(), reason="shared/CLAIMS.md not beside the repo")
 def test_claim_texts_are_those_of_claims_md():
+    """The project's own table of the claims (docs/claims.md) and the code say the same."""
     rows = re.findall(
         r"^\| (C\d+) \| ([^|]+) \| (.+?) \| (.+?) \|$", CLAIMS_MD.read_text(), re.MULTILINE
     )

@@ -1,6 +1,6 @@
-"""Sampled groups (ehbench.study.sampling): the distributions against their analytic moments, samples
-as a pure function of (group, seed, n), Monte Carlo cases through the study expansion and the
-runner (same seed: identical cases and metrics; another seed: different), strict errors."""
+"""Sampled groups (ehbench.study.sampling): the distributions against their analytic moments,
+samples as a pure function of (group, seed, n), Monte Carlo cases through the study expansion
+and the runner (same seed: identical cases and metrics; another seed: different), strict errors."""
 
 from __future__ import annotations
 
@@ -12,11 +12,11 @@ import pytest
 
 from ehbench.core.strict import SpecError
 from ehbench.sim.metrics import ALL_METRIC_KEYS
+from ehbench.store import TraceOptions, read_table
+from ehbench.study.groups import expand, parse_groups
 from ehbench.study.runner import RunOptions, run_study
 from ehbench.study.sampling import Distribution, key_stream, monte_carlo_matrix, open_uniform
 from ehbench.study.spec import load_spec
-from ehbench.store import TraceOptions, read_table
-from ehbench.study.groups import expand, parse_groups
 
 BASE = """\
 name: t

@@ -28,7 +28,6 @@ from ehbench.store import (
     ResultsError,
     TraceOptions,
     commit,
-    listing,
     lock,
     make_listing,
     metrics_csv,
@@ -56,7 +55,7 @@ def _listing(c):
     item = make_listing(
         c.study, c.position, c.label, c.run_id, c.controller, c.params, c.given, c.case.to_dict()
     )
-    assert listing(c) == item
+    assert c.listing() == item  # the study's own listing is the store's
     return item
 
 

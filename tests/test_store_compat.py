@@ -15,7 +15,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from ehbench import store
 from ehbench.sim.metrics import ALL_METRIC_KEYS

@@ -450,4 +450,3 @@ def _table(a: Analysis, r: MetricResult) -> list[str]:
             f"| {k} | {_pm(v['S1'][j], v['S1_conf'][j])} | {_pm(v['ST'][j], v['ST_conf'][j])} |"
         )
     return out
-

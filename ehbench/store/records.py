@@ -98,15 +98,6 @@ def make_listing(
     return Listing(study, position, label, run_id, controller, dict(params), dict(given), case_json)
 
 
-def listing(sc: Any) -> Listing:
-    """Deprecated form of :func:`make_listing` taking an object with the attributes of a
-    ``study.groups.StudyCase`` (kept for ``study/runner.py`` until it calls make_listing)."""
-    return make_listing(
-        sc.study, sc.position, sc.label, sc.run_id, sc.controller, sc.params, sc.given,
-        sc.case.to_dict(),
-    )  # fmt: skip
-
-
 @dataclass(frozen=True)
 class RunRecord:
     """One listed case with its result, as the report and the regression read it."""

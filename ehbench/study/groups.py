@@ -30,6 +30,7 @@ from typing import Any
 
 from ehbench.core.strict import SpecError, merge
 from ehbench.sim.case import Case
+from ehbench.store import Listing, make_listing
 from ehbench.study.bases import group_base, parse_controllers
 from ehbench.study.keys import (
     STRUCTURAL,
@@ -71,6 +72,12 @@ class StudyCase:
     def controller(self) -> str:
         """The controller kind of the case."""
         return self.case.controller_kind
+
+    def listing(self) -> Listing:
+        """This case as the results file lists it (:func:`ehbench.store.make_listing`)."""
+        return make_listing(self.study, self.position, self.label, self.run_id,
+                            self.controller, dict(self.params), dict(self.given),
+                            self.case.to_dict())  # fmt: skip
 
 
 # --- parsing --------------------------------------------------------------------------

@@ -168,7 +168,7 @@ def run_study(
     out.parent.mkdir(parents=True, exist_ok=True)
     with store.lock(out), open_pool(options.backend, options.scheduler, options.n_jobs) as pool:
         out.with_name(f".{out.name}.tmp").unlink(missing_ok=True)  # a killed commit's leftover
-        listings = [store.listing(c) for c in listed]
+        listings = [c.listing() for c in listed]
         info = check_output(out, spec, options.force)
         info, n_recovered = recover(out, spec, options.force, info, listings)
         plan = _plan(out, options, (listed, unique, listings), info, n_recovered, pool)

@@ -327,7 +327,7 @@ def _check_params(spec: Spec, path: str, dist: str, p: dict[str, float]) -> None
 def _sensitivity(
     spec: Spec, name: str, body: dict, base: Any, common: tuple[int, int], metrics: tuple
 ) -> Design:
-    from ehbench.analysis.gsa import require_salib
+    from ehbench.core.optional import require_salib
 
     path = f"groups.{name}"
     try:
