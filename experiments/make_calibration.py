@@ -4,7 +4,7 @@ The calibration of the ``paper`` preset (``docs/calibration.md``) as a study of 
 the base case and the claim groups of ``experiments/robustness.yaml`` (comparison, ko,
 beta_e, cv, cl, ports, integrator_check) repeated for each variant of the rig's truth,
 one parameter at a time around the calibrated preset, every value inside the ranges of
-``../shared/RIG-NOTES.md``. A variant's groups are named ``<group>@<variant>`` and share
+``docs/rig-notes.md``. A variant's groups are named ``<group>@<variant>`` and share
 its ``set:`` of rig (or sim) keys, so the report judges each variant as a claim set of its
 own and draws the claims matrix (``docs/report.md``). The preset's own value of each
 parameter is not repeated: the ``@nominal`` set is the calibrated preset.

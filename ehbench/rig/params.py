@@ -2,7 +2,7 @@
 
 Every field carries its unit in brackets and its bounds in the field metadata (see
 :func:`ehbench.core.fields.fld`). The presets live in :mod:`ehbench.rig.presets`, where each
-value is labelled *stated*, *derived* or *typical* with its reason (``../shared/RIG-NOTES.md``).
+value is labelled *stated*, *derived* or *typical* with its reason (``docs/rig-notes.md``).
 
 Symbols follow the paper's nomenclature (``docs/nomenclature.md``). The spool position is
 expressed in *current-equivalent* units [A]: ``x_v = i`` in steady state, so the valve

@@ -1,6 +1,6 @@
 """Rig presets, each value labelled *stated*, *derived* or *typical* with its reason.
 
-``paper`` is the fatigue-testing rig of the paper (``../shared/RIG-NOTES.md``): stated values
+``paper`` is the fatigue-testing rig of the paper (``docs/rig-notes.md``): stated values
 from the paper, derived values computed from them, typical values inside the ranges of that
 class of hardware. ``ideal`` removes every effect the controller neglects; it exists for the
 analytic tests (an ideal plant under the NLC follows de/dt = -k_o e).
