@@ -1,11 +1,11 @@
-"""The paper's claims (``CLAIMS.md``, C1..C13) as pure functions over stored metrics.
+"""The paper's claims (``docs/claims.md``, C1..C13) as pure functions over stored metrics.
 
 Each claim function takes an :class:`Evidence` (the records of one set of groups, by group
 name, with what the claims need from each run's case) and returns a :class:`ClaimResult`:
 ``holds`` is True or False when the numbers decide it, None when they cannot (a group, a
 grid value or a metric is missing, or the run is unstable); ``detail`` says which numbers
 against which thresholds. The thresholds are the constants below, exactly as in
-``CLAIMS.md``; they are never adjusted to the data.
+``docs/claims.md``; they are never adjusted to the data.
 
 Conventions (``docs/report.md``):
 
@@ -29,7 +29,7 @@ from typing import Any
 from ehbench.analysis.case import apply_event, flatten
 from ehbench.store import RunRecord
 
-# --- thresholds, exactly as in CLAIMS.md ---
+# --- thresholds, exactly as in docs/claims.md ---
 NOMINAL_KO = 750.0  #: k_o of the nominal NLC [1/s]
 C1_MAX_OVERSHOOT = 2.0  #: NLC overshoot at most [%]
 C2_MIN_EXCESS = 3.0  #: PID overshoot above NLC's by more than [points of %]
@@ -180,7 +180,7 @@ class ClaimResult:
 
 @dataclass(frozen=True)
 class ClaimSpec:
-    """A claim of CLAIMS.md: id, figure, text, how it is measured, and its function."""
+    """A claim of docs/claims.md: id, figure, text, how it is measured, and its function."""
 
     id: str
     figure: str

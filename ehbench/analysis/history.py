@@ -188,7 +188,7 @@ def _status_panel(ax: Any, entries: Sequence[Mapping[str, Any]], dates: list[dat
     right.step(dates, fails, "-o", where="mid", color="red", ms=3, label="regressions")
     right.set_ylabel("regressions (failed rows) [-]", color="red")
     right.set_ylim(bottom=0)
-    ax.set_title("claims of CLAIMS.md, regressions against the baseline")
+    ax.set_title("claims of docs/claims.md, regressions against the baseline")
     lines = ax.get_lines() + right.get_lines()
     ax.legend(lines, [x.get_label() for x in lines], fontsize="small")
 

@@ -112,7 +112,7 @@ def _read_and_draw(
     out.mkdir(parents=True, exist_ok=True)
     reader = Reader(f)
     say(f"reading {results_path}: {len(records)} listed runs")
-    say("judging the claims of CLAIMS.md")
+    say("judging the claims of docs/claims.md")
     infos, sets, claim_sets = judge(records, reader.case)
     items, notes = plan(reader, records, sets, out)
     drawn = _draw(items, say, notes)

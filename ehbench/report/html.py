@@ -271,7 +271,7 @@ def render(page: Page) -> str:
 <h1>{esc(page.title)}</h1>
 {summary}
 <h2 id="claims">The paper's claims</h2>
-<p class="muted">Each claim of CLAIMS.md computed from the stored metrics; thresholds as
+<p class="muted">Each claim of docs/claims.md computed from the stored metrics; thresholds as
 written there. Step metrics are of the application of the step unless the claim says
 removal.</p>
 {_claims(page.claim_sets)}

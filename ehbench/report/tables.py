@@ -164,7 +164,7 @@ def claims_markdown(sets: Mapping[str, Sequence[ClaimResult]], source: str) -> s
     parts = [
         f"# The paper's claims on {source}",
         "",
-        "Thresholds as in CLAIMS.md; 'undecided' names the missing data.",
+        "Thresholds as in docs/claims.md; 'undecided' names the missing data.",
         "",
     ]
     if not sets:
