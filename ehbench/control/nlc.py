@@ -1,6 +1,9 @@
 """Near input-output linearising force controller, Eqs (16), (17) and (22) of the paper.
 
-    i_v = (dF_d/dt - k_o e_F - f_F) / g_F(sgn i_v) + i_v,off,     e_F = F_p - F_d
+    i_v = (ff dF_d/dt - k_o e_F - f_F) / g_F(sgn i_v) + i_v,off,     e_F = F_p - F_d
+
+(ff = 1 in the paper; ff exists because beta_e x r in the model is exactly k_o / r with
+ff = 1 / r: both f_F and g_F scale with beta_e.)
 
 with the sign of i_v in g_F taken from the previous sample, as the paper does. Every plant
 value comes from the controller's own :class:`~ehbench.control.model.PlantModel`.
@@ -34,6 +37,7 @@ from ehbench.core.fields import check_bounds, fld
 from ehbench.rig.signals import Y_DFD, Y_FD, Y_PB, Y_PT, Y_V, Y_X
 
 C_KO = N_MODEL  # index of k_o in the packed vector
+C_FF = N_MODEL + 1  # index of the feed-forward gain
 N_STATE = 1  # previous sign of i_v
 
 
@@ -43,14 +47,15 @@ class NLCParams:
 
     k_o: float = fld(750.0, "1/s", "error dynamics gain of Eq (21)", lo=0.0, lo_open=True)
     model: PlantModel = PlantModel()
+    ff: float = fld(1.0, "-", "gain on the reference derivative dF_d/dt in v (1 in Eq 22)", lo=0.0)
 
     def __post_init__(self) -> None:
         check_bounds(self)
 
 
 def pack(params: NLCParams, ctx: object = None) -> np.ndarray:
-    """Packed parameter vector: the model values then k_o."""
-    return np.array([*pack_model(params.model), params.k_o], dtype=np.float64)
+    """Packed parameter vector: the model values, k_o, then the feed-forward gain."""
+    return np.array([*pack_model(params.model), params.k_o, params.ff], dtype=np.float64)
 
 
 def initial_state(params: object = None, ctx: object = None) -> np.ndarray:
@@ -115,5 +120,5 @@ def step(cp: np.ndarray, cs: np.ndarray, y: np.ndarray) -> float:
     """One sample of Eq (22): returns the commanded current [A]; cs[0] holds sgn(i_v) of the
     previous sample."""
     e = cp[M_AB] * y[Y_PB] - cp[M_AT] * y[Y_PT] - y[Y_FD]
-    i_net = linearising_current(cp, y, y[Y_DFD] - cp[C_KO] * e, cs[0])
+    i_net = linearising_current(cp, y, cp[C_FF] * y[Y_DFD] - cp[C_KO] * e, cs[0])
     return signed_output(cp, cs, i_net)

@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit
 
 from ehbench.control.model import M_AB, M_BETA, M_CL, M_CV, M_PR, M_PS, M_VB, M_VT, PlantModel
-from ehbench.control.nlc import C_KO, g_floor, signed_output
+from ehbench.control.nlc import C_FF, C_KO, g_floor, signed_output
 from ehbench.control.nlc import initial_state as initial_state  # the same state: sgn(i_v)
 from ehbench.control.nlc import pack as pack  # the same vector (A_p is the model's A_b)
 from ehbench.core.fields import check_bounds, fld
@@ -44,6 +44,7 @@ class NLCPLParams:
 
     k_o: float = fld(750.0, "1/s", "error dynamics gain of Eq (21)", lo=0.0, lo_open=True)
     model: PlantModel = PlantModel()
+    ff: float = fld(1.0, "-", "gain on the reference derivative dF_d/dt in v (1 in Eq 22)", lo=0.0)
 
     def __post_init__(self) -> None:
         check_bounds(self)
@@ -80,5 +81,5 @@ def step(cp: np.ndarray, cs: np.ndarray, y: np.ndarray) -> float:
     e = cp[M_AB] * p_l - y[Y_FD]
     g = g_F_pl(cp, y[Y_X], p_l, cs[0])
     g = max(g, g_floor(cp))  # the NLC's floor, so both forms agree at a rail as well
-    i_net = (y[Y_DFD] - cp[C_KO] * e - f_F_pl(cp, y[Y_X], y[Y_V], p_l)) / g
+    i_net = (cp[C_FF] * y[Y_DFD] - cp[C_KO] * e - f_F_pl(cp, y[Y_X], y[Y_V], p_l)) / g
     return signed_output(cp, cs, i_net)
