@@ -9,15 +9,13 @@ import numpy as np
 from ehbench.sim.case import Case
 from ehbench.sim.metrics import run_metrics
 from ehbench.sim.simulate import CHANNELS, Trajectory, simulate
+from ehbench.sim.verdict import planned_end
 
 
 def trajectory_metrics(traj: Trajectory) -> dict[str, float]:
     """Step metrics of a trajectory on the true pressure force F (docs/metrics.md)."""
-    t = traj["t"]
-    ts = t[1] - t[0] if t.size > 1 else 0.0
-    t_end = (t[0] if t.size else 0.0) + (traj.n_planned - 1) * ts  # planned end: a run
-    # stopped early must not look complete to the last event's window
-    return run_metrics(t, traj["F"], traj["F_d"], traj["i"], traj["x_p"], traj.events,
+    t_end = planned_end(traj)  # a run stopped early must not look complete to its last window
+    return run_metrics(traj["t"], traj["F"], traj["F_d"], traj["i"], traj["x_p"], traj.events,
                        t_end=t_end)  # fmt: skip
 
 
