@@ -123,6 +123,8 @@ def print_summary(s: RunSummary) -> None:
         f"error {c['error']}), skipped {s.n_skipped} up to date, "
         f"{s.n_stored}/{s.n_unique} runs stored, -j {s.n_jobs}"
     )
+    if s.n_run:
+        con.print(f"verdicts: {store.format_counts(s.verdicts)}")
     if s.n_recovered:
         con.print(f"recovered {s.n_recovered} runs from an interrupted run")
     if s.n_dropped:
@@ -139,7 +141,8 @@ def print_summary(s: RunSummary) -> None:
 
 
 def print_show(path: Path) -> None:
-    """``ehbench show``: what is in a results file, its provenance, counts by status."""
+    """``ehbench show``: what is in a results file, its provenance, counts by status and by
+    verdict."""
     from rich.table import Table
 
     prov = store.provenance(path)
@@ -161,6 +164,7 @@ def print_show(path: Path) -> None:
         f"{prov['n_listed']} listed cases); ok {counts['ok']}, unstable "
         f"{counts['unstable']}, error {counts['error']}"
     )
+    con.print(f"verdicts: {store.format_counts(store.verdict_counts(records))}")
     holder = store.lock_holder(path)
     if holder:
         con.print(f"[yellow]a run is in progress ({holder}); this is its last commit[/]")
@@ -171,13 +175,15 @@ def print_show(path: Path) -> None:
             f"(an interrupted run); `ehbench run` again commits them[/]"
         )
     table = Table(title="studies")
-    for col in ("study", "cases", "ok", "unstable", "error", "controllers"):
+    for col in ("study", "cases", "ok", "unstable", "error", "not ok verdicts", "controllers"):
         table.add_column(col)
     for name in store.studies(path):
         rs = [r for r in records if r.study == name]
         k = store.status_counts(rs)
         ctl = ", ".join(dict.fromkeys(r.controller for r in rs))
-        table.add_row(name, str(len(rs)), str(k["ok"]), str(k["unstable"]), str(k["error"]), ctl)
+        bad = {v: n for v, n in store.verdict_counts(rs).items() if n and v != "ok"}
+        table.add_row(name, str(len(rs)), str(k["ok"]), str(k["unstable"]), str(k["error"]),
+                      store.format_counts(bad) or "-", ctl)  # fmt: skip
     con.print(table)
     con.print(
         f"ehbench {prov['ehbench_version']}, git {prov['git_commit'][:12] or '?'}"
@@ -210,9 +216,9 @@ def _metrics_table(records: Sequence[store.RunRecord]) -> None:
 
     headline = list(HEADLINE)  # the keys, in order
     table = Table()
-    for col in ("study", "case", "status", *headline):
+    for col in ("study", "case", "status", "verdict", *headline):
         table.add_column(col, justify="right" if col in headline else "left")
     for r in records:
         vals = [f"{r.metrics[k]:.4g}" if math.isfinite(r.metrics[k]) else "-" for k in headline]
-        table.add_row(r.study, r.label, r.status, *vals)
+        table.add_row(r.study, r.label, r.status, r.verdict, *vals)
     _console().print(table)

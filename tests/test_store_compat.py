@@ -1,7 +1,9 @@
 """Results files written before the store was split into modules stay readable: the smoke
-file of ``tests/data`` (written by the code of commit 97c1c2f) opens with the reading API,
-its metrics are bitwise those recorded then, reruns on it (skipped, then forced) keep
-them, and reading a results file never loads numba."""
+file of ``tests/data`` (written by the code of commit 97c1c2f, before run verdicts) opens
+with the reading API, its metrics are bitwise those recorded then, its verdicts are derived
+from the status ("n/a" for its ok runs), reruns on it (skipped, then forced) keep the
+metrics (a forced rerun computes the verdicts), and reading a results file never loads
+numba."""
 
 from __future__ import annotations
 
@@ -29,12 +31,22 @@ def _bits(v: float | None) -> bytes | None:
     return None if v is None else struct.pack("<d", v)
 
 
-def _assert_same_metrics(records: list[store.RunRecord]) -> None:
+def _with_verdict(e: dict, verdict: str) -> dict:
+    """An expected record with "verdict" after "status", as RunRecord.to_json orders it."""
+    out = {}
+    for k, v in e.items():
+        out[k] = v
+        if k == "status":
+            out["verdict"] = verdict
+    return out
+
+
+def _assert_same_metrics(records: list[store.RunRecord], verdict: str = store.NO_VERDICT) -> None:
     got = [r.to_json() for r in records]
     assert [g["run_id"] for g in got] == [e["run_id"] for e in EXPECTED]
     for g, e in zip(got, EXPECTED, strict=True):
         assert {k: v for k, v in g.items() if k != "metrics"} == {
-            k: v for k, v in e.items() if k != "metrics"
+            k: v for k, v in _with_verdict(e, verdict).items() if k != "metrics"
         }
         assert list(g["metrics"]) == list(e["metrics"])
         assert {k: _bits(v) for k, v in g["metrics"].items()} == {
@@ -45,9 +57,25 @@ def _assert_same_metrics(records: list[store.RunRecord]) -> None:
 def test_the_old_file_reads_with_bitwise_equal_metrics():
     records = store.read_table(OLD)
     _assert_same_metrics(records)
-    assert store.metrics_json(records) == (DATA / "smoke-v1.metrics.json").read_text().rstrip()
+    expected = [_with_verdict(e, "n/a") for e in EXPECTED]  # the old text, verdicts added
+    assert store.metrics_json(records) == json.dumps(expected, indent=2)
     assert store.studies(OLD) == ["ko", "beta_e"]
     assert store.status_counts(records) == {"ok": 5, "unstable": 0, "error": 0}
+    assert store.verdict_counts(records) == {
+        "ok": 0, "limit_cycle": 0, "saturated": 0, "unstable": 0, "error": 0, "n/a": 5
+    }  # fmt: skip
+
+
+def test_the_old_file_has_no_verdict_column_and_derives_verdicts_from_the_status():
+    import h5py
+
+    with h5py.File(OLD, "r") as f:  # the layout of the old file, as plain h5py sees it
+        assert "verdict" not in f["metrics"].dtype.names
+        assert "verdict" not in f["runs"][EXPECTED[0]["run_id"]].attrs
+    assert store.read_run(OLD, EXPECTED[0]["run_id"])["verdict"] == "n/a"
+    assert [store.derived_verdict(s) for s in ("ok", "unstable: end stop", "error")] == [
+        "n/a", "unstable", "error"
+    ]  # fmt: skip
 
 
 def test_the_old_file_has_its_provenance_case_run_and_traces():
@@ -77,10 +105,10 @@ def test_reruns_on_the_old_file_keep_its_metrics_bitwise(tmp_path):
     spec = load_spec(ROOT / "experiments" / "smoke.yaml")
     summary = run_study(spec, out, RunOptions(n_jobs=1))
     assert (summary.n_run, summary.n_skipped) == (0, 5)
-    _assert_same_metrics(store.read_table(out))
+    _assert_same_metrics(store.read_table(out))  # nothing ran: the verdicts stay n/a
     summary = run_study(spec, out, RunOptions(n_jobs=1, force=True))  # the runs again, anew
     assert summary.n_run == 5
-    _assert_same_metrics(store.read_table(out))
+    _assert_same_metrics(store.read_table(out), verdict="ok")  # the smoke runs are clean
     (session,) = store.provenance(out)["sessions"]  # --force starts the file anew
     assert session["started"].endswith("Z") and session["finished"].endswith("Z")  # UTC now
 

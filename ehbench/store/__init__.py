@@ -53,14 +53,19 @@ from ehbench.store.read import (
     studies,
 )
 from ehbench.store.records import (
+    NO_VERDICT,
     Listing,
     PackedTrace,
     RunRecord,
     RunResult,
     TraceOptions,
+    derived_verdict,
+    format_counts,
     make_listing,
+    result_verdict,
     status_class,
     status_counts,
+    verdict_counts,
 )
 from ehbench.store.tables import metrics_csv, metrics_json, metrics_md
 from ehbench.store.write import Writer, commit
@@ -77,6 +82,7 @@ __all__ = [
     "FORMAT",
     "FORMAT_VERSION",
     "LIBVER",
+    "NO_VERDICT",
     "TRACE_MODES",
     "AnalysisGroup",
     "Journal",
@@ -90,6 +96,8 @@ __all__ = [
     "TraceOptions",
     "Writer",
     "commit",
+    "derived_verdict",
+    "format_counts",
     "fsync_path",
     "inspect_output",
     "lock",
@@ -111,8 +119,10 @@ __all__ = [
     "read_table",
     "read_trajectory",
     "replace_atomically",
+    "result_verdict",
     "status_class",
     "status_counts",
     "studies",
+    "verdict_counts",
     "write_analyses",
 ]

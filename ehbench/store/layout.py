@@ -6,13 +6,14 @@ Layout (``docs/results-format.md``)::
     /                       attrs: format, format_version, spec_name, spec_text, metric_keys,
                             provenance of the latest session (versions, git, host, times)
     /provenance             JSON list of every session (invocation of ``ehbench run``)
-    /runs/<run_id>          one group per run: attrs status, message, case (JSON),
+    /runs/<run_id>          one group per run: attrs status, verdict, message, case (JSON),
                             metrics (float64, metric_keys order), info (JSON)
     /runs/<run_id>/traces   (channels, samples) float64 or float32, chunked, shuffle+deflate;
                             attr channels
     /index                  one row per listed case: study, position, label, run_id,
                             controller, params (JSON), given (JSON)
-    /metrics                one row per run: run_id, status, message, one column per metric
+    /metrics                one row per run: run_id, status, verdict, message, one column per
+                            metric (files written before verdicts: no verdict column)
     /analysis/<study>       the analysis of a sampled study (:mod:`ehbench.store.analysis_io`)
 """
 

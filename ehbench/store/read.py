@@ -12,7 +12,7 @@ import h5py
 import numpy as np
 
 from ehbench.store.layout import FORMAT, FORMAT_VERSION, ResultsError, as_str
-from ehbench.store.records import RunRecord
+from ehbench.store.records import RunRecord, derived_verdict
 
 
 def open_results(path: str | Path) -> h5py.File:
@@ -52,11 +52,13 @@ def read_table(source: str | Path | h5py.File, study: str | None = None) -> list
         index, metrics = f["index"][()], f["metrics"][()]
         keys = json.loads(f.attrs["metric_keys"])
     by_run = {as_str(r["run_id"]): r for r in metrics}
+    has_verdict = "verdict" in (metrics.dtype.names or ())
     out = []
     for row in index:
         if study is not None and as_str(row["study"]) != study:
             continue
         m = by_run[as_str(row["run_id"])]
+        status = as_str(m["status"])
         out.append(
             RunRecord(
                 as_str(row["run_id"]),
@@ -66,9 +68,10 @@ def read_table(source: str | Path | h5py.File, study: str | None = None) -> list
                 as_str(row["controller"]),
                 json.loads(row["params"]),
                 json.loads(row["given"]),
-                as_str(m["status"]),
+                status,
                 as_str(m["message"]),
                 {k: float(m[k]) for k in keys},
+                as_str(m["verdict"]) if has_verdict else derived_verdict(status),
             )
         )
     if study is not None and not out:
@@ -92,13 +95,17 @@ def _run(f: h5py.File, run_id: str) -> h5py.Group:
 
 
 def read_run(source: str | Path | h5py.File, run_id: str) -> dict[str, Any]:
-    """status, message, metrics {key: value} and info (samples, Ts, kernel time, traces)."""
+    """status, verdict, message, metrics {key: value} and info (samples, Ts, kernel time,
+    traces); the verdict of a run stored before verdicts is derived from its status."""
     with opened(source) as f:
         g = _run(f, run_id)
         keys = json.loads(f.attrs["metric_keys"])
+        status = as_str(g.attrs["status"])
+        verdict = g.attrs.get("verdict")
         return {
             "run_id": run_id,
-            "status": as_str(g.attrs["status"]),
+            "status": status,
+            "verdict": derived_verdict(status) if verdict is None else as_str(verdict),
             "message": as_str(g.attrs["message"]),
             "metrics": dict(zip(keys, map(float, g.attrs["metrics"]), strict=True)),
             **json.loads(g.attrs["info"]),

@@ -11,7 +11,11 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from ehbench.sim.verdict import UNSTABLE, VERDICTS
 from ehbench.store.layout import CHANNEL_SETS, ERROR, TRACE_MODES
+
+#: The verdict of a run stored before verdicts existed, neither unstable nor error.
+NO_VERDICT = "n/a"
 
 
 @dataclass(frozen=True)
@@ -54,7 +58,8 @@ class PackedTrace:
 
 @dataclass(frozen=True)
 class RunResult:
-    """What a worker returns for one case: status, metrics (metric_keys order), traces."""
+    """What a worker returns for one case: status, metrics (metric_keys order), traces, and
+    the run's verdict (``ehbench.sim.verdict``; '' in a journal written before verdicts)."""
 
     run_id: str
     status: str
@@ -67,6 +72,7 @@ class RunResult:
     pack_s: float = 0.0
     trace: PackedTrace | None = None
     traceback: str = ""
+    verdict: str = ""
 
 
 @dataclass(frozen=True)
@@ -100,7 +106,12 @@ def make_listing(
 
 @dataclass(frozen=True)
 class RunRecord:
-    """One listed case with its result, as the report and the regression read it."""
+    """One listed case with its result, as the report and the regression read it.
+
+    ``verdict`` is the run's closed-loop verdict (``ehbench.sim.verdict.VERDICTS``); for a
+    file written before verdicts existed it is derived from the status
+    (:func:`derived_verdict`).
+    """
 
     run_id: str
     study: str
@@ -112,14 +123,32 @@ class RunRecord:
     status: str
     message: str
     metrics: dict[str, float]
+    verdict: str = NO_VERDICT
 
     def to_json(self) -> dict[str, Any]:
         """{"run_id", "study", "label", "controller", "params", "given", "status",
-        "message", "metrics"} with NaN metrics as null."""
-        d = dataclasses.asdict(self)
-        d.pop("position")
+        "verdict", "message", "metrics"} with NaN metrics as null."""
+        fields = dataclasses.asdict(self)
+        fields.pop("position")
+        fields.pop("verdict")
+        d: dict[str, Any] = {}
+        for key, value in fields.items():
+            d[key] = value
+            if key == "status":
+                d["verdict"] = self.verdict
         d["metrics"] = {k: (v if math.isfinite(v) else None) for k, v in self.metrics.items()}
         return d
+
+
+def derived_verdict(status: str) -> str:
+    """The verdict of a run stored without one: 'unstable', 'error', else 'n/a'."""
+    cls = status_class(status)
+    return UNSTABLE if cls == "unstable" else ERROR if cls == ERROR else NO_VERDICT
+
+
+def result_verdict(result: RunResult) -> str:
+    """The verdict of a worker's result ('' from an old journal: derived from its status)."""
+    return result.verdict or derived_verdict(result.status)
 
 
 def status_class(status: str) -> str:
@@ -134,3 +163,18 @@ def status_counts(records: Sequence[RunRecord]) -> dict[str, int]:
     for status in seen.values():
         counts[status_class(status)] += 1
     return counts
+
+
+def verdict_counts(records: Sequence[RunRecord]) -> dict[str, int]:
+    """Runs per verdict, each run counted once: every verdict of ``VERDICTS`` (0 if none)
+    in order, then ``n/a`` (runs stored before verdicts) only if there are any."""
+    seen = {r.run_id: r.verdict for r in records}
+    counts = dict.fromkeys(VERDICTS, 0)
+    for verdict in seen.values():
+        counts[verdict] = counts.get(verdict, 0) + 1
+    return counts
+
+
+def format_counts(counts: Mapping[str, int]) -> str:
+    """``ok 44, limit_cycle 2, ...``: counts as one line of text."""
+    return ", ".join(f"{k} {v}" for k, v in counts.items())

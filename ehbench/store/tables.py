@@ -25,12 +25,13 @@ def metrics_json(records: Sequence[RunRecord]) -> str:
 
 
 def metrics_csv(records: Sequence[RunRecord]) -> str:
-    """One row per listed case: study, label, run_id, controller, status, params, metrics."""
+    """One row per listed case: study, label, run_id, controller, status, verdict, params,
+    metrics."""
     pkeys = list(dict.fromkeys(k for r in records for k in r.params))
     mkeys = list(records[0].metrics) if records else list(ALL_METRIC_KEYS)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["study", "label", "run_id", "controller", "status", *pkeys, *mkeys])
+    w.writerow(["study", "label", "run_id", "controller", "status", "verdict", *pkeys, *mkeys])
     for r in records:
         w.writerow(
             [
@@ -39,6 +40,7 @@ def metrics_csv(records: Sequence[RunRecord]) -> str:
                 r.run_id,
                 r.controller,
                 r.status,
+                r.verdict,
                 *[_fmt(r.params.get(k, "")) for k in pkeys],
                 *[repr(r.metrics[k]) if math.isfinite(r.metrics[k]) else "" for k in mkeys],
             ]
@@ -47,18 +49,19 @@ def metrics_csv(records: Sequence[RunRecord]) -> str:
 
 
 def metrics_md(records: Sequence[RunRecord], keys: Sequence[str] | None = None) -> str:
-    """A Markdown table per study: label, status and the metrics (``keys`` or all)."""
+    """A Markdown table per study: label, status, verdict and the metrics (``keys`` or all)."""
     keys = list(keys or (records[0].metrics if records else ALL_METRIC_KEYS))
     out = []
     for name in dict.fromkeys(r.study for r in records):
         out += [
             f"### {name}",
             "",
-            "| case | status | " + " | ".join(keys) + " |",
-            "|---|---|" + "---:|" * len(keys),
+            "| case | status | verdict | " + " | ".join(keys) + " |",
+            "|---|---|---|" + "---:|" * len(keys),
         ]
         for r in (r for r in records if r.study == name):
-            cells = [r.label.replace("|", "\\|"), r.status, *[_fmt(r.metrics[k]) for k in keys]]
+            label = r.label.replace("|", "\\|")
+            cells = [label, r.status, r.verdict, *[_fmt(r.metrics[k]) for k in keys]]
             out.append("| " + " | ".join(cells) + " |")
         out.append("")
     return "\n".join(out)

@@ -19,7 +19,7 @@ from ehbench.sim.metrics import ALL_METRIC_KEYS
 from ehbench.store.atomic import put_in_place
 from ehbench.store.journal import Journal
 from ehbench.store.layout import DEFLATE_LEVEL, LIBVER, as_str, beside
-from ehbench.store.records import Listing, PackedTrace, RunResult
+from ehbench.store.records import Listing, PackedTrace, RunResult, derived_verdict, result_verdict
 
 
 class Writer:
@@ -47,7 +47,7 @@ class Writer:
         self.keep = set(keep)
         self.session = session
         self._f: h5py.File | None = None
-        self._rows: dict[str, tuple] = {}  # run_id -> (status, message, metrics)
+        self._rows: dict[str, tuple] = {}  # run_id -> (status, message, metrics, verdict)
         self._runs: _RunWriter | None = None
 
     def _open(self) -> h5py.File:
@@ -78,7 +78,7 @@ class Writer:
             del runs[res.run_id]
         assert self._runs is not None
         self._runs.run(runs, self.listed[res.run_id], res)
-        self._rows[res.run_id] = (res.status, res.message, res.metrics)
+        self._rows[res.run_id] = (res.status, res.message, res.metrics, result_verdict(res))
 
     def commit(self, root: dict[str, Any], sessions: list[dict[str, Any]]) -> int:
         """Tables and provenance written, the file put in place; returns its number of runs."""
@@ -123,8 +123,12 @@ def commit(
     return writer.commit(root, sessions)
 
 
-def _old_row(r: np.void) -> tuple[str, str, tuple[float, ...]]:
-    return as_str(r["status"]), as_str(r["message"]), tuple(float(r[k]) for k in ALL_METRIC_KEYS)
+def _old_row(r: np.void) -> tuple[str, str, tuple[float, ...], str]:
+    """A stored row of /metrics; a file written before verdicts gets the derived one."""
+    status = as_str(r["status"])
+    has_verdict = r.dtype.names is not None and "verdict" in r.dtype.names
+    verdict = as_str(r["verdict"]) if has_verdict else derived_verdict(status)
+    return status, as_str(r["message"]), tuple(float(r[k]) for k in ALL_METRIC_KEYS), verdict
 
 
 def _write_tables(
@@ -192,6 +196,7 @@ class _RunWriter:
             info["traces"] = res.trace.describe()
             self.traces(gid, res.trace)
         self.attr(gid, "status", res.status)
+        self.attr(gid, "verdict", result_verdict(res))
         self.attr(gid, "message", res.message)
         self.attr(gid, "case", item.case_json)
         self.attr(gid, "metrics", res.metrics)
@@ -249,6 +254,7 @@ def _write_metrics(f: h5py.File, rows: list[tuple]) -> None:
     cols = {
         "run_id": ("s", [r[0] for r in rows]),
         "status": ("s", [r[1] for r in rows]),
+        "verdict": ("s", [r[4] for r in rows]),
         "message": ("s", [r[2] for r in rows]),
     }
     for j, key in enumerate(ALL_METRIC_KEYS):

@@ -5,11 +5,12 @@ display while it runs (:class:`Progress`), a :class:`RunSummary` at the end, or 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
 
 from ehbench.core.errors import EhbenchError
+from ehbench.sim.verdict import VERDICTS
 from ehbench.store import RunResult, TraceOptions
 
 STATUS_CLASSES = ("ok", "unstable", "error")  #: the classes of store.status_class, in order
@@ -24,6 +25,11 @@ class RunError(EhbenchError, RuntimeError):
 def no_counts() -> dict[str, int]:
     """Runs per status class before any ran: {'ok': 0, 'unstable': 0, 'error': 0}."""
     return dict.fromkeys(STATUS_CLASSES, 0)
+
+
+def no_verdicts() -> dict[str, int]:
+    """Runs per verdict before any ran: {'ok': 0, 'limit_cycle': 0, ..., 'error': 0}."""
+    return dict.fromkeys(VERDICTS, 0)
 
 
 @dataclass(frozen=True)
@@ -44,7 +50,8 @@ class RunOptions:
 class RunSummary:
     """What a run did. Times [s]: wall from the first dispatch to the end of the last commit;
     summed: kernel (evaluate, in the workers), pack (compression, in the workers), parent
-    (journal, HDF5 writes and progress) and commit (tables, fsync, rename)."""
+    (journal, HDF5 writes and progress) and commit (tables, fsync, rename). ``verdicts``:
+    the runs of this invocation per verdict (``ehbench.sim.verdict``)."""
 
     out: Path
     n_listed: int
@@ -65,6 +72,7 @@ class RunSummary:
     pack_s: float = 0.0
     parent_s: float = 0.0
     commit_s: float = 0.0
+    verdicts: dict[str, int] = field(default_factory=no_verdicts)
 
     @property
     def exit_code(self) -> int:

@@ -33,6 +33,8 @@ from ehbench.core.clock import now_iso
 from ehbench.sim.case import Case
 from ehbench.sim.evaluate import evaluate
 from ehbench.sim.metrics import ALL_METRIC_KEYS
+from ehbench.sim.verdict import ERROR as VERDICT_ERROR
+from ehbench.sim.verdict import run_verdict
 from ehbench.store import Journal, ResultsError, RunResult, TraceOptions
 from ehbench.study.backends import DaskPool, loky_stream, open_pool
 from ehbench.study.options import (
@@ -41,6 +43,7 @@ from ehbench.study.options import (
     RunOptions,
     RunSummary,
     no_counts,
+    no_verdicts,
 )
 from ehbench.study.provenance import root_attrs, session_info
 from ehbench.study.resume import check_output, current, index_changed, recover, reusable
@@ -59,10 +62,12 @@ __all__ = ["Progress", "RunError", "RunOptions", "RunSummary", "run_case", "run_
 
 
 def run_case(run_id: str, case: Case, traces: TraceOptions) -> RunResult:
-    """Simulate, measure and pack one case; an exception becomes status ``error``."""
+    """Simulate, measure, judge (:func:`ehbench.sim.verdict.run_verdict`) and pack one case;
+    an exception becomes status and verdict ``error``."""
     t0 = time.perf_counter()
     try:
         traj, metrics = evaluate(case)
+        verdict = run_verdict(traj, case)
         t1 = time.perf_counter()
         packed = store.pack_trace(traj.data, traces)
     except Exception as exc:  # a case that raises is a result: recorded, the others go on
@@ -77,6 +82,7 @@ def run_case(run_id: str, case: Case, traces: TraceOptions) -> RunResult:
             case.sim.Ts,
             time.perf_counter() - t0,
             traceback=traceback.format_exc(limit=-8),
+            verdict=VERDICT_ERROR,
         )
     metric_values = tuple(float(metrics[k]) for k in ALL_METRIC_KEYS)
     return RunResult(
@@ -90,6 +96,7 @@ def run_case(run_id: str, case: Case, traces: TraceOptions) -> RunResult:
         t1 - t0,
         time.perf_counter() - t1,
         packed,
+        verdict=verdict,
     )
 
 
@@ -146,6 +153,7 @@ class _State:
     journal: Journal
     writer: store.Writer
     counts: dict[str, int] = field(default_factory=no_counts)
+    verdicts: dict[str, int] = field(default_factory=no_verdicts)
     errors: list[tuple[str, str, str]] = field(default_factory=list)
     labels: dict[str, str] = field(default_factory=dict)
     times: dict[str, float] = field(
@@ -238,6 +246,7 @@ def _run(
             finished=now_iso(),
             state="interrupted" if interrupted else "done",
             counts=dict(state.counts),
+            verdicts=dict(state.verdicts),
         )
         _commit(state)
     finally:
@@ -258,6 +267,7 @@ def _summary(
         **plan.known,
         n_run=sum(state.counts.values()),
         counts=dict(state.counts),
+        verdicts=dict(state.verdicts),
         errors=tuple(state.errors),
         interrupted=interrupted,
         stopped=stopped,
@@ -316,6 +326,8 @@ def _take(state: _State, results: Sequence[RunResult], progress: Progress | None
         state.writer.add(r)
         cls = store.status_class(r.status)
         state.counts[cls] += 1
+        verdict = store.result_verdict(r)
+        state.verdicts[verdict] = state.verdicts.get(verdict, 0) + 1
         if cls == store.ERROR:
             state.errors.append((r.run_id, state.labels.get(r.run_id, ""), r.message))
         state.times["kernel"] += r.kernel_s
