@@ -108,6 +108,35 @@ def test_run_metrics_and_show(tmp_path):
     assert r.exit_code == 0 and "skipped 3 up to date" in r.stderr
 
 
+def test_run_show_and_metrics_count_and_show_verdicts(tmp_path):
+    """k_o = 2000 limit-cycles on this spec's hold (tests/test_runner.py checks it against
+    run_verdict); every output names or counts its verdict."""
+    out = tmp_path / "r.h5"
+    r = _invoke("run", _spec(tmp_path, ko="[500, 2000]"), "-o", out, "-j", "1")
+    assert r.exit_code == 0, r.output
+    assert "ran 4 (ok 4, unstable 0, error 0)" in r.stderr  # the status line as before
+    verdicts = "verdicts: ok 3, limit_cycle 1, saturated 0, unstable 0, error 0"
+    assert verdicts in r.stderr
+    data = json.loads(_invoke("metrics", out, "--json").stdout)
+    assert [(d["label"], d["status"], d["verdict"]) for d in data] == [
+        ("ko: k_o=500", "ok", "ok"),
+        ("ko: k_o=2000", "ok", "limit_cycle"),
+        ("beta: beta_e=x0.8", "ok", "ok"),
+        ("beta: beta_e=x1", "ok", "ok"),
+    ]
+    csv = _invoke("metrics", out, "--csv").stdout.splitlines()
+    assert csv[0].startswith("study,label,run_id,controller,status,verdict,")
+    assert csv[2].split(",")[4:6] == ["ok", "limit_cycle"]
+    assert "| ko: k_o=2000 | ok | limit_cycle |" in _invoke("metrics", out, "--md").stdout
+    table = _invoke("metrics", out).stdout
+    assert "verdict" in table and "limit_cycle" in table
+    shown = _invoke("show", out).stdout
+    assert "runs: 4 of 4 stored (4 of 4 listed cases); ok 4, unstable 0, error 0" in shown
+    assert verdicts in shown and "limit_cycle 1" in shown.split("studies")[1]  # per study
+    r = _invoke("run", _spec(tmp_path, ko="[500, 2000]"), "-o", out)  # nothing ran: no line
+    assert r.exit_code == 0 and "verdicts:" not in r.stderr
+
+
 def test_metrics_usage_errors(tmp_path):
     _one_line_error(_invoke("metrics", tmp_path / "none.h5"), f"{tmp_path / 'none.h5'}: no such")
     out = tmp_path / "r.h5"

@@ -279,3 +279,27 @@ def test_guided_chunks_cover_every_case_and_end_small(n, largest, jobs):
     assert chunk_sizes(n, largest, jobs, fixed=True) == [
         min(largest, n - i) for i in range(0, n, largest)
     ]
+
+
+def test_every_run_has_its_verdict_counted_stored_and_in_the_session(tmp_path, monkeypatch):
+    """The verdict is computed in the work unit from the trajectory (independently here:
+    run_verdict on a fresh simulation), stored, counted in the summary and the session; a
+    case that raised has verdict error."""
+    from ehbench.sim.simulate import simulate
+    from ehbench.sim.verdict import VERDICTS, run_verdict
+
+    spec = _spec(tmp_path, ["groups.ko.vary.controller.k_o=[500, 2000]"])
+    out = tmp_path / "r.h5"
+    cases = unique_cases(expand(spec))
+    bad = cases[-1].run_id
+    monkeypatch.setattr(runner, "evaluate", _failing_for({bad}, ValueError("boom")))
+    s = run_study(spec, out, RunOptions(n_jobs=1, chunk_size=1))
+    expected = {c.run_id: run_verdict(simulate(c.case), c.case) for c in cases}
+    expected[bad] = "error"
+    assert "ok" in expected.values() and len(set(expected.values())) >= 3  # k_o = 2000 is not ok
+    assert {r.run_id: r.verdict for r in read_table(out)} == expected
+    tally = {v: list(expected.values()).count(v) for v in VERDICTS}
+    assert s.verdicts == tally and sum(s.verdicts.values()) == s.n_run
+    assert provenance(out)["sessions"][-1]["verdicts"] == tally
+    res = run_case(bad, next(c.case for c in cases if c.run_id == bad), TraceOptions())
+    assert (res.status, res.verdict) == ("error", "error")

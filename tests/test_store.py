@@ -405,3 +405,78 @@ def test_lock_holder_names_a_live_run_only(tmp_path):
     lock_file.write_text(json.dumps({"pid": 2**22 + 12345, "host": os.uname().nodename,
                                      "since": "t"}))  # fmt: skip
     assert lock_holder(out) is None  # a dead pid: the stale file of a killed run
+
+
+# --- the run verdict beside the status ---------------------------------------------------
+
+
+def test_the_verdict_is_journalled_and_stored_beside_the_status(tmp_path):
+    """Every verdict goes through the journal into the /metrics column and the run's
+    attribute (plain h5py), and back into RunRecord.verdict and the JSON."""
+    from ehbench.sim.verdict import VERDICTS
+    from ehbench.store import Listing, RunResult, verdict_counts
+
+    out = tmp_path / "r.h5"
+    results = [
+        RunResult(f"{j:016x}", "error" if v == "error" else "ok", "", (1.0,) * len(ALL_METRIC_KEYS),
+                  3, 3, 1e-3, 0.1, verdict=v)
+        for j, v in enumerate(VERDICTS)
+    ]  # fmt: skip
+    journal = Journal.create(out, {"spec_name": "x"})
+    for r in results:
+        journal.append(r)
+    journal.close()
+    rec = Journal.recover(out)
+    assert [rec.read(r.run_id).verdict for r in results] == list(VERDICTS)  # round trip
+    items = [Listing("g", j, f"g: {j}", r.run_id, "nlc", {}, {}, "{}") for j, r in
+             enumerate(results)]  # fmt: skip
+    root = {"format": "ehbench-results", "format_version": 1, "spec_name": "x"}
+    commit(out, items, rec, frozenset(), root, [{}])
+    rec.remove()
+    with h5py.File(out, "r") as f:
+        names = f["metrics"].dtype.names
+        assert names[:4] == ("run_id", "status", "verdict", "message")
+        assert [v.decode() for v in f["metrics"]["verdict"]] == list(VERDICTS)
+        assert [f["runs"][r.run_id].attrs["verdict"] for r in results] == list(VERDICTS)
+    records = read_table(out)
+    assert [r.verdict for r in records] == list(VERDICTS)
+    assert [read_run(out, r.run_id)["verdict"] for r in results] == list(VERDICTS)
+    data = json.loads(metrics_json(records))
+    assert [d["verdict"] for d in data] == list(VERDICTS)
+    assert list(data[0])[:8] == ["run_id", "study", "label", "controller", "params", "given",
+                                 "status", "verdict"]  # fmt: skip
+    assert verdict_counts(records) == dict.fromkeys(VERDICTS, 1)
+    csv = metrics_csv(records).splitlines()
+    assert csv[0].split(",")[:6] == ["study", "label", "run_id", "controller", "status", "verdict"]
+    assert csv[2].split(",")[4:6] == ["ok", "limit_cycle"]
+    assert "| g: 1 | ok | limit_cycle |" in metrics_md(records, ["iae_Ns"])
+    # a later commit that keeps these runs (a byte copy, rows read back) keeps the verdicts
+    commit(out, items, None, frozenset(r.run_id for r in results), root, [{}, {}])
+    assert [r.verdict for r in read_table(out)] == list(VERDICTS)
+
+
+def test_a_journal_written_before_verdicts_still_recovers(tmp_path):
+    """An old record has no "verdict" in its meta: it decodes with verdict '' and is stored
+    with the verdict derived from its status (n/a, unstable, error)."""
+    from ehbench.store import Listing
+    from ehbench.store.journal import _frame
+
+    out = tmp_path / "r.h5"
+    Journal.create(out, {"spec_name": "x"}).close()
+    statuses = ("ok", "unstable: end stop", "error")
+    with open(Journal.path_for(out), "ab") as fh:
+        for j, status in enumerate(statuses):
+            meta = {"run_id": f"{j:016x}", "status": status, "message": "", "n_samples": 3,
+                    "n_planned": 3, "Ts": 1e-3, "kernel_s": 0.1, "pack_s": 0.0,
+                    "traceback": "", "n_metrics": len(ALL_METRIC_KEYS)}  # fmt: skip
+            payload = np.full(len(ALL_METRIC_KEYS), float(j), dtype="<f8").tobytes()
+            fh.write(_frame(json.dumps(meta).encode(), payload))
+    rec = Journal.recover(out)
+    assert rec is not None and len(rec.index) == 3
+    assert rec.read(f"{0:016x}").verdict == ""
+    items = [Listing("g", j, f"g: {j}", f"{j:016x}", "nlc", {}, {}, "{}") for j in range(3)]
+    root = {"format": "ehbench-results", "format_version": 1, "spec_name": "x"}
+    commit(out, items, rec, frozenset(), root, [{}])
+    rec.remove()
+    assert [r.verdict for r in read_table(out)] == ["n/a", "unstable", "error"]
+    assert [r.metrics["iae_Ns"] for r in read_table(out)] == [0.0, 1.0, 2.0]

@@ -11,11 +11,11 @@
     ``min(SS_FRACTION x window, SS_MAX)`` of the event's window, ``ehbench.sim.metrics``),
     the peak-to-peak of the force F exceeds ``LC_PEAK_TO_PEAK`` (2 %) of the step
     ``|F_to - F_from|`` **and** F crosses its mean over that window at least
-    ``LC_MIN_CROSSINGS`` (4, two full periods) times, a crossing counted only when F goes
-    from beyond one side of the band ``mean +- LC_HYSTERESIS x step`` (0.5 % of the step)
-    to beyond the other. A slow drift or a single overshoot crosses the mean once or twice
-    and is no limit cycle; noise or a ring that has decayed to within the band crosses
-    nothing.
+    ``LC_MIN_CROSSINGS`` (4) times (about two full periods: a sine crosses its mean 4 times
+    in 2.25 periods), a crossing counted only when F goes from beyond one side of the band
+    ``mean +- LC_HYSTERESIS x step`` (0.5 % of the step) to beyond the other. A slow
+    drift or a single overshoot crosses the mean once or twice and is no limit cycle;
+    noise or a ring that has decayed to within the band crosses nothing.
 ``saturated``
     the applied valve current ``|i|`` is at its limit, ``|i| >= (1 - SAT_TOLERANCE)
     i_rated`` with the rig valve's rated current ``i_rated`` and ``SAT_TOLERANCE`` = 0.5 %,
@@ -59,7 +59,7 @@ VERDICTS: tuple[str, ...] = (OK, LIMIT_CYCLE, SATURATED, UNSTABLE, ERROR)
 
 LC_PEAK_TO_PEAK = 0.02  #: limit cycle: peak-to-peak of F over a steady window > 2 % of the step
 LC_HYSTERESIS = 0.005  #: half-width of the band about the mean, fraction of the step [-]
-LC_MIN_CROSSINGS = 4  #: crossings of the mean (with hysteresis): two full periods [-]
+LC_MIN_CROSSINGS = 4  #: crossings of the mean (with hysteresis): about two periods [-]
 SAT_TOLERANCE = 0.005  #: |i| within 0.5 % of i_rated counts as at the limit [-]
 SAT_FRACTION = 0.05  #: saturated: at the limit for more than 5 % of a transition [-]
 
