@@ -8,8 +8,10 @@ Each step event is scored over its *window*: from ``t0 - half_width`` (before th
 starts to move) to ``t_next - half_width`` (before the next step starts to move), or to the
 end of the run for the last event. Step metrics are measured from the step's initial
 level ``F_from`` toward the commanded level ``F_to``, relative to the step size
-``|F_to - F_from|``; python-control's ``step_info`` instead measures from zero and against
-the final value of the response. ``docs/metrics.md`` gives every definition.
+``|F_to - F_from|``; overshoot and settling are taken around the *settled level* (the mean
+of F over the steady window at the end of the window), as python-control's ``step_info``
+takes them around the final value. ``docs/metrics.md`` gives every definition and the
+mapping onto ``step_info``.
 
 A run whose data stop before the end of a window (arrays shorter than the events need,
 or non-finite values after a divergence) never raises: only the rise time, if both of its
@@ -27,10 +29,21 @@ import numpy as np
 from ehbench.reference import StepEvent
 
 METRIC_KEYS: tuple[str, ...] = (
+    "lag_s",
+    "lag_10_s",
+    "lag_90_s",
     "overshoot_pct",
+    "overshoot_target_pct",
+    "undershoot_pct",
+    "peak_time_s",
     "rise_time_s",
+    "ref_rise_time_s",
     "settling_time_s",
     "steady_state_error_N",
+    "max_error_N",
+    "iae_transition_Ns",
+    "oscillates",
+    "band_exits",
     "peak_current_mA",
     "max_travel_mm",
     "iae_Ns",
@@ -56,6 +69,11 @@ SETTLING_BAND = 0.02  #: settling band, fraction of |F_to - F_from| [-]
 OSCILLATION_DEAD_BAND = 0.005  #: excursions smaller than this fraction of the step are noise
 SS_FRACTION = 0.2  #: default steady-state window, fraction of the step window [-]
 SS_MAX = 0.1  #: default steady-state window at most [s]
+LAG_LEVELS = {"lag_10_s": 0.1, "lag_s": 0.5, "lag_90_s": 0.9}  #: lag crossing levels [-]
+TRANSITION_HALF_WIDTHS = 3.0  #: transition window ends at t0 + 3 half widths (or earlier)
+OSCILLATION_EXITS = 3  #: band exits from which a response "oscillates" [-]
+PEAK_TIE = 1e-9  #: samples this close to the peak (fraction of the step) tie with it [-]
+CHATTER_HYSTERESIS = 0.02  #: chatter threshold h, fraction of the window's peak |i| [-]
 
 NAN = float("nan")
 
@@ -63,15 +81,46 @@ NAN = float("nan")
 # --- one metric per function, over arrays already cut to the window --------------------
 
 
-def overshoot_pct(F: np.ndarray, F_from: float, F_to: float) -> float:
-    """Largest excursion of F beyond F_to in the step direction [% of |F_to - F_from|].
+def overshoot_pct(F: np.ndarray, F_from: float, F_to: float, F_set: float) -> float:
+    """Transient overshoot beyond the settled level F_set [% of |F_to - F_from|].
 
-    ``100 max(0, max(sign(F_to - F_from) (F - F_to))) / |F_to - F_from|``; 0 if F never
-    passes F_to.
+    ``100 max(0, max(sign(d) (F - F_set))) / |d|``, ``d = F_to - F_from``; 0 if F never
+    passes F_set in the step direction. F_set is the mean of F over the steady window.
     """
     d = F_to - F_from
-    beyond = float(np.max(np.sign(d) * (F - F_to)))
+    beyond = float(np.max(np.sign(d) * (F - F_set)))
     return 100.0 * max(beyond, 0.0) / abs(d)
+
+
+def overshoot_target_pct(F: np.ndarray, F_from: float, F_to: float) -> float:
+    """Largest excursion of F beyond the command F_to in the step direction [% of |d|].
+
+    ``100 max(0, max(sign(d) (F - F_to))) / |d|``; 0 if F never passes F_to.
+    """
+    return overshoot_pct(F, F_from, F_to, F_to)
+
+
+def undershoot_pct(F: np.ndarray, F_from: float, F_to: float) -> float:
+    """Largest excursion against the step direction beyond the initial level F[0] [% of |d|].
+
+    ``100 max(0, max(-sign(d) (F - F[0]))) / |d|`` over the window (as step_info's
+    Undershoot, which measures from the response's own start).
+    """
+    d = F_to - F_from
+    below = float(np.max(-np.sign(d) * (F - F[0])))
+    return 100.0 * max(0.0, below) / abs(d)
+
+
+def peak_time_s(t: np.ndarray, F: np.ndarray, F_from: float, F_to: float, t0: float) -> float:
+    """Time [s] from t0 of the peak of ``y = sign(d) (F - F_from)``, at a sample time.
+
+    The first sample with ``y >= max(y) - 1e-9 |d|``: step_info's PeakTime (the sample of
+    the maximum) for a definite peak; on a plateau flat to rounding, the time the plateau
+    is reached rather than whichever sample rounding makes the largest.
+    """
+    d = F_to - F_from
+    y = np.sign(d) * (F - F_from)
+    return float(t[int(np.argmax(y >= np.max(y) - PEAK_TIE * abs(d)))] - t0)
 
 
 def _crossing(t: np.ndarray, y: np.ndarray, level: float, start: int = 0) -> tuple[float, int]:
@@ -104,21 +153,37 @@ def rise_time_s(t: np.ndarray, F: np.ndarray, F_from: float, F_to: float) -> flo
     return t90 - t10
 
 
-def settling_time_s(t: np.ndarray, F: np.ndarray, F_from: float, F_to: float, t0: float) -> float:
-    """2 % settling time [s], measured from the step centre t0.
+def lag_s(
+    t: np.ndarray, F: np.ndarray, F_ref: np.ndarray, F_from: float, F_to: float, level: float
+) -> float:
+    """Lag [s] of F behind F_ref at ``level`` (fraction of the step; 0.5 for `lag_s`).
+
+    First crossing of ``F_from + level (F_to - F_from)`` by F minus that by F_ref, each
+    linearly interpolated; positive = F behind. NaN if either crossing is not in the window.
+    """
+    d = F_to - F_from
+    t_F, _ = _crossing(t, (F - F_from) / d, level)
+    t_ref, _ = _crossing(t, (F_ref - F_from) / d, level)
+    return t_F - t_ref
+
+
+def settling_time_s(
+    t: np.ndarray, F: np.ndarray, F_from: float, F_to: float, F_set: float, t0: float
+) -> float:
+    """2 % settling time [s] around the settled level F_set, measured from the step centre t0.
 
     Time after t0 at which F enters, and then stays inside until the end of the window,
-    the band ``|F - F_to| <= 0.02 |F_to - F_from|``; the entry is linearly interpolated on
+    the band ``|F - F_set| <= 0.02 |F_to - F_from|``; the entry is linearly interpolated on
     the band edge. NaN if F is outside the band at the end of the window.
     """
     band = SETTLING_BAND * abs(F_to - F_from)
-    outside = np.flatnonzero(np.abs(F - F_to) > band)
+    outside = np.flatnonzero(np.abs(F - F_set) > band)
     if outside.size == 0:
         return float(t[0] - t0)
     j = int(outside[-1])
     if j == F.size - 1:
         return NAN
-    edge = F_to + math.copysign(band, F[j] - F_to)
+    edge = F_set + math.copysign(band, F[j] - F_set)
     frac = (edge - F[j]) / (F[j + 1] - F[j])
     return float(t[j] + frac * (t[j + 1] - t[j]) - t0)
 
@@ -127,6 +192,30 @@ def steady_state_error_N(t: np.ndarray, F: np.ndarray, F_to: float, duration: fl
     """Mean of F - F_to [N] over the last ``duration`` [s] of the window; sign kept."""
     last = t >= t[-1] - duration
     return float(np.mean(F[last] - F_to))
+
+
+def settled_level_N(t: np.ndarray, F: np.ndarray, duration: float) -> float:
+    """Mean of F [N] over the last ``duration`` [s] of the window (the steady window)."""
+    return float(np.mean(F[t >= t[-1] - duration]))
+
+
+def max_error_N(F: np.ndarray, F_ref: np.ndarray) -> float:
+    """Largest |F_ref - F| [N] (over the transition window, as cut by the caller)."""
+    return float(np.max(np.abs(F_ref - F)))
+
+
+def band_exits(F: np.ndarray, F_from: float, F_to: float, F_set: float) -> float:
+    """Exits of F from the 2 % band around F_set after first entering it [-].
+
+    Inside: ``|F - F_set| <= 0.02 |F_to - F_from|``; an exit is a sample inside followed
+    by one outside. 0 if F never enters the band.
+    """
+    inside = np.abs(F - F_set) <= SETTLING_BAND * abs(F_to - F_from)
+    first = np.flatnonzero(inside)
+    if first.size == 0:
+        return 0.0
+    s = inside[first[0] :]
+    return float(np.count_nonzero(s[:-1] & ~s[1:]))
 
 
 def peak_current_mA(i: np.ndarray) -> float:
@@ -172,8 +261,13 @@ def oscillation_count(F: np.ndarray, F_from: float, F_to: float) -> float:
 
 
 def chatter_rate_hz(t: np.ndarray, i: np.ndarray) -> float:
-    """Sign changes of the current i per second over the window [1/s]; exact zeros skipped."""
-    s = np.sign(i)
+    """Sign changes of the current i with hysteresis, per second of the window [1/s].
+
+    With ``h = 0.02 max|i|``, the state is +1 once ``i > h`` and -1 once ``i < -h``, kept
+    in between; each change of state counts. 0 if i is zero throughout.
+    """
+    h = CHATTER_HYSTERESIS * float(np.max(np.abs(i)))
+    s = np.where(i > h, 1, np.where(i < -h, -1, 0))
     s = s[s != 0]
     return float(np.count_nonzero(s[1:] != s[:-1])) / float(t[-1] - t[0])
 
@@ -241,13 +335,32 @@ def _nan_metrics() -> dict[str, float]:
     return dict.fromkeys(METRIC_KEYS, NAN)
 
 
+def _transition(w: _Window, event: StepEvent, ss: float) -> np.ndarray:
+    """Mask of the transition window: up to min(t0 + 3 half widths, steady window start)."""
+    end = min(event.t0 + TRANSITION_HALF_WIDTHS * event.half_width, w.t[-1] - ss)
+    return w.t < end
+
+
 def _window_metrics(w: _Window, event: StepEvent, ss: float) -> dict[str, float]:
-    F_from, F_to = event.F_from, event.F_to
-    return {
-        "overshoot_pct": overshoot_pct(w.F, F_from, F_to),
+    F_from, F_to, t0 = event.F_from, event.F_to, event.t0
+    F_set = settled_level_N(w.t, w.F, ss)
+    tr = _transition(w, event, ss)
+    exits = band_exits(w.F, F_from, F_to, F_set)
+    lags = {k: lag_s(w.t, w.F, w.F_ref, F_from, F_to, p) for k, p in LAG_LEVELS.items()}
+    out = {
+        **lags,
+        "overshoot_pct": overshoot_pct(w.F, F_from, F_to, F_set),
+        "overshoot_target_pct": overshoot_target_pct(w.F, F_from, F_to),
+        "undershoot_pct": undershoot_pct(w.F, F_from, F_to),
+        "peak_time_s": peak_time_s(w.t, w.F, F_from, F_to, t0),
         "rise_time_s": rise_time_s(w.t, w.F, F_from, F_to),
-        "settling_time_s": settling_time_s(w.t, w.F, F_from, F_to, event.t0),
+        "ref_rise_time_s": rise_time_s(w.t, w.F_ref, F_from, F_to),
+        "settling_time_s": settling_time_s(w.t, w.F, F_from, F_to, F_set, t0),
         "steady_state_error_N": steady_state_error_N(w.t, w.F, F_to, ss),
+        "max_error_N": max_error_N(w.F[tr], w.F_ref[tr]) if tr.any() else NAN,
+        "iae_transition_Ns": iae_Ns(w.t[tr], w.F[tr], w.F_ref[tr]),
+        "oscillates": float(exits >= OSCILLATION_EXITS),
+        "band_exits": exits,
         "peak_current_mA": peak_current_mA(w.i),
         "max_travel_mm": max_travel_mm(w.x),
         "iae_Ns": iae_Ns(w.t, w.F, w.F_ref),
@@ -255,6 +368,7 @@ def _window_metrics(w: _Window, event: StepEvent, ss: float) -> dict[str, float]
         "oscillation_count": oscillation_count(w.F, F_from, F_to),
         "chatter_rate_hz": chatter_rate_hz(w.t, w.i),
     }
+    return {k: out[k] for k in METRIC_KEYS}
 
 
 def step_metrics(
