@@ -11,6 +11,7 @@ from ehbench.reference import Pulse, StepEvent, rise_time_of_reference
 from ehbench.sim.metrics import (
     ALL_METRIC_KEYS,
     METRIC_KEYS,
+    band_exits,
     chatter_rate_hz,
     iae_Ns,
     max_travel_mm,
@@ -148,8 +149,12 @@ def test_perfect_tracking_of_a_pulse():
     # 1 ms linear interpolation on the tanh: well within 0.1 ms of the analytic rise
     assert m["rise_time_s"] == pytest.approx(rise_time_of_reference(0.02), abs=1e-4)
     assert m["rise_time_s_down"] == pytest.approx(m["rise_time_s"], abs=1e-9)
-    assert m["overshoot_pct"] == 0.0 and m["overshoot_pct_down"] == 0.0
-    assert m["iae_Ns"] == 0.0 and m["rms_error_N"] == 0.0
+    assert m["overshoot_target_pct"] == 0.0 and m["overshoot_target_pct_down"] == 0.0
+    # around the settled level, the reference's own: its steady window ends where the next
+    # step has moved 0.1 %, so its mean lies ~0.5 N inside the plateau (0.016 % of the step)
+    assert 0.0 <= m["overshoot_pct"] < 0.02 and 0.0 <= m["overshoot_pct_down"] < 0.02
+    assert m["ref_rise_time_s"] == m["rise_time_s"] and m["lag_s"] == 0.0
+    assert m["iae_Ns"] == 0.0 and m["rms_error_N"] == 0.0 and m["max_error_N"] == 0.0
     assert abs(m["steady_state_error_N"]) < 1e-3 * 3000.0
 
 
@@ -178,12 +183,21 @@ def test_iae_rms_definitions():
     assert rms_error_N(err, 0 * t) == pytest.approx(1 / math.sqrt(2), rel=1e-2)
 
 
-def test_never_reached_and_never_settled_are_nan():
+def test_never_reached_is_nan_but_it_settles():
     t = _grid()
     F = _first_order(t, 0.0, 500.0)  # only half way to the 1000 N command
     m = _metrics(t, F, StepEvent(T0, 0.0, 1000.0, "apply", None, 0.05))
-    assert math.isnan(m["rise_time_s"]) and math.isnan(m["settling_time_s"])
+    assert math.isnan(m["rise_time_s"]) and math.isnan(m["lag_90_s"])
+    # it settles at 500 N: inside 20 N (2 % of the step) of it once 500 exp(-t/tau) = 20
+    assert m["settling_time_s"] == pytest.approx(TAU * math.log(25), abs=INTERP_TOL)
     assert m["steady_state_error_N"] == pytest.approx(-500.0, abs=1e-6)
+
+
+def test_never_settled_is_nan():
+    t = _grid()
+    F = _first_order(t, 0.0, 1000.0) + 100.0 * np.sin(2 * math.pi * 20 * t + 1.0)  # 10 %
+    m = _metrics(t, F, StepEvent(T0, 0.0, 1000.0, "apply", None, 0.05))
+    assert math.isnan(m["settling_time_s"]) and m["oscillates"] == 1.0
 
 
 def test_truncated_and_diverged_runs_do_not_raise():
@@ -241,3 +255,116 @@ def test_property_level_invariance(level, step, zeta):
     m = _metrics(t, level + step * y, StepEvent(T0, level, level + step, "apply", None, 0.05))
     for key in ("overshoot_pct", "rise_time_s", "settling_time_s", "oscillation_count"):
         assert m[key] == pytest.approx(base[key], rel=1e-6, abs=1e-9), key
+
+
+# --- the issue-13 metrics on responses with known answers ---------------------------------
+
+
+def test_lag_of_a_delayed_copy_is_the_delay():
+    ref = Pulse(F0=200.0, F1=3200.0, t_on=0.1, t_off=0.4, T=0.02)
+    t = _grid(0.6)
+    delay = 2.37e-3  # not a multiple of the sample period
+    F_ref, _ = ref.evaluate(t)
+    F, _ = ref.evaluate(t - delay)
+    zeros = np.zeros_like(t)
+    m = run_metrics(t, F, F_ref, zeros, zeros, ref.steps())
+    # each crossing interpolated within dt^2 |F''| / (8 |F'|) <= 1e-8 x 80 / 8 s on the tanh
+    for key in ("lag_s", "lag_10_s", "lag_90_s", "lag_s_down", "lag_10_s_down", "lag_90_s_down"):
+        assert m[key] == pytest.approx(delay, abs=2e-7), key
+    assert m["rise_time_s"] == pytest.approx(m["ref_rise_time_s"], abs=2e-7)
+    assert m["ref_rise_time_s"] == pytest.approx(rise_time_of_reference(0.02), abs=2e-7)
+
+
+def test_second_order_overshoot_peak_time_and_band_exits():
+    zeta, wn = 0.25, 2 * math.pi * 10
+    wd = wn * math.sqrt(1 - zeta**2)
+    dt = (math.pi / wd) / 200  # the peaks, at k pi/wd after t0, fall on samples
+    t = np.arange(12000) * dt
+    t0 = 300 * dt
+    F = _second_order(t, 1000.0, 2000.0, zeta, wn, t0=t0)
+    m = _metrics(t, F, StepEvent(t0, 1000.0, 3000.0, "apply", None, half_width=100 * dt))
+    ratio = math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))
+    # settled to below 1e-12 of the step over the steady window (3 s, ~58 half periods)
+    assert m["overshoot_pct"] == pytest.approx(100 * ratio, rel=1e-6)
+    assert m["overshoot_target_pct"] == pytest.approx(100 * ratio, rel=1e-9)
+    assert m["peak_time_s"] == pytest.approx(math.pi / wd, abs=1e-12)
+    assert m["undershoot_pct"] == 0.0
+    # the envelope of |y - 1| is exp(-zeta wn tau) / sqrt(1 - zeta^2); the excursion
+    # between two band crossings peaks at the k-th extremum, ratio^k. After first entering
+    # (on the way up to the first peak, which leaves the band: exit 1) every extremum with
+    # ratio^k > 0.02 is one exit
+    exits = sum(1 for k in range(1, 50) if ratio**k > 0.02)
+    assert all(abs(ratio**k - 0.02) > 1e-3 for k in range(1, 50))  # no extremum on the edge
+    assert m["band_exits"] == exits == 4 and m["oscillates"] == 1.0
+
+
+def test_band_exits_of_a_decaying_sine():
+    t = _grid(1.0)
+    sigma, f = 8.0, 15.0
+    tau = np.clip(t - T0, 0.0, None)
+    y = np.where(t >= T0, 1.0 + 0.1 * np.exp(-sigma * tau) * np.sin(2 * math.pi * f * tau), 0.0)
+    # extrema of exp(-sigma tau) sin(w tau) at w tau = atan(w / sigma) + k pi
+    w = 2 * math.pi * f
+    peaks = [(math.atan(w / sigma) + k * math.pi) / w for k in range(40)]
+    amp = [0.1 * math.exp(-sigma * p) * abs(math.sin(w * p)) for p in peaks]
+    assert all(abs(a - 0.02) > 1e-4 for a in amp)  # far from the band edge against dt
+    expected = sum(a > 0.02 for a in amp)
+    assert band_exits(1000.0 * y, 0.0, 1000.0, 1000.0) == expected == 6
+    m = _metrics(t, 1000.0 * y, StepEvent(T0, 0.0, 1000.0, "apply", None, 0.05))
+    assert m["band_exits"] == expected and m["oscillates"] == 1.0
+    assert band_exits(1000.0 * y, 0.0, 1000.0, 5000.0) == 0.0  # never enters
+
+
+def test_offset_first_order_settles_around_its_level():
+    t = _grid()
+    d, A = 2000.0, 2200.0  # settles 10 % beyond the command: a steady offset of 200 N
+    F = _first_order(t, 500.0, A)
+    m = _metrics(t, F, StepEvent(T0, 500.0, 500.0 + d, "apply", None, half_width=0.05))
+    assert m["settling_time_s"] == pytest.approx(TAU * math.log(A / (0.02 * d)), abs=INTERP_TOL)
+    assert m["overshoot_pct"] == 0.0  # monotone: no transient overshoot
+    assert m["overshoot_target_pct"] == pytest.approx(10.0, abs=1e-9)
+    assert m["steady_state_error_N"] == pytest.approx(200.0, abs=1e-9)
+    assert m["band_exits"] == 0.0 and m["oscillates"] == 0.0
+    # the plateau, flat to rounding: the peak time is when it is reached to 1e-9 of the step
+    assert m["peak_time_s"] == pytest.approx(TAU * math.log(A / (1e-9 * d)), abs=DT)
+
+
+def test_max_error_and_transition_iae_of_a_delayed_ramp():
+    t = _grid()
+    d, ramp, delay = 3000.0, 0.04, 0.003  # corners on the grid: the trapezoid rule is exact
+    F_ref = d * np.clip((t - (T0 - ramp / 2)) / ramp, 0.0, 1.0)
+    F = d * np.clip((t - (T0 - ramp / 2) - delay) / ramp, 0.0, 1.0)
+    ev = StepEvent(T0, 0.0, d, "apply", None, half_width=0.03)  # transition to T0 + 0.09 s
+    m = _metrics(t, F, ev, F_ref)
+    assert m["max_error_N"] == pytest.approx(d * delay / ramp, rel=1e-9)
+    assert m["iae_transition_Ns"] == pytest.approx(d * delay, rel=1e-9)  # the area between
+    assert m["iae_Ns"] == pytest.approx(m["iae_transition_Ns"], rel=1e-12)  # no error later
+    assert m["lag_s"] == pytest.approx(delay, abs=1e-12)
+    # the transition window stops at the steady window: an error there is not in it
+    late = F + np.where(t > T_END - 0.05, 50.0, 0.0)
+    m2 = _metrics(t, late, ev, F_ref)
+    assert m2["max_error_N"] == m["max_error_N"]
+
+
+def test_undershoot_of_a_dip_before_the_rise():
+    t = _grid()
+    dip = np.where((t >= T0) & (t < T0 + 0.01), -60.0 * np.sin(math.pi * (t - T0) / 0.01), 0.0)
+    F = 100.0 + dip + _first_order(t, 0.0, 2000.0, t0=T0 + 0.01)
+    m = _metrics(t, F, StepEvent(T0, 100.0, 2100.0, "apply", None, 0.05))
+    assert m["undershoot_pct"] == pytest.approx(100 * 60.0 / 2000.0, rel=1e-9)  # on a sample
+    down = _metrics(t, 2200.0 - F, StepEvent(T0, 2100.0, 100.0, "remove", None, 0.05))
+    assert down["undershoot_pct"] == pytest.approx(m["undershoot_pct"], rel=1e-12)
+
+
+def test_chatter_hysteresis_ignores_jitter_around_zero():
+    t = _grid()
+    square = 0.05 * np.sign(np.sin(2 * math.pi * 25 * t + 0.1))
+    half = t < 0.3
+    # after 0.3 s: a 300 Hz jitter of 0.5 mA (1 % of the peak, inside h = 2 %) around zero
+    jitter = np.where(half, square, 5e-4 * np.sin(2 * math.pi * 300 * t))
+    rate = chatter_rate_hz(t, jitter)
+    assert rate == pytest.approx(chatter_rate_hz(t[half], square[half]) * 0.3 / T_END, abs=2.0)
+    # the same jitter at 5 mA (10 %) is chatter: 600 changes per second in the second part
+    loud = np.where(half, square, 5e-3 * np.sin(2 * math.pi * 300 * t))
+    assert chatter_rate_hz(t, loud) - rate == pytest.approx(600 * 0.3 / T_END, abs=4.0)
+    assert chatter_rate_hz(t, np.zeros_like(t)) == 0.0
