@@ -64,7 +64,7 @@ def fresh(smoke: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("baseline") / "smoke.json"
     result = _cli("baseline", "update", smoke, "--baseline", path)
     assert result.exit_code == 0, result.output
-    assert "new baseline: 5 runs, 20 metrics each" in result.stdout
+    assert f"new baseline: 5 runs, {len(ALL_METRIC_KEYS)} metrics each" in result.stdout
     return path
 
 

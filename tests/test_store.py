@@ -390,7 +390,10 @@ def test_repeated_commits_do_not_grow_the_file(tmp_path):
         commit(out, items, journal, keep, root, [{}] * 2)
         sizes.append(out.stat().st_size)
     journal.remove()
-    assert sizes[1:] == [sizes[0]] * 4, sizes
+    # free space is reused: the file never grows from one commit to the next, and settles
+    # (HDF5 may first hand back some space of the initial layout)
+    assert all(b <= a for a, b in zip(sizes, sizes[1:], strict=False)), sizes
+    assert len(set(sizes[-3:])) == 1, sizes
     assert [r.metrics["iae_Ns"] for r in read_table(out)] == [float(i) for i in range(500)]
 
 

@@ -18,7 +18,6 @@ from pathlib import Path
 import numpy as np
 
 from ehbench import store
-from ehbench.sim.metrics import ALL_METRIC_KEYS
 
 DATA = Path(__file__).resolve().parent / "data"
 OLD = DATA / "smoke-v1.h5"
@@ -80,7 +79,7 @@ def test_the_old_file_has_no_verdict_column_and_derives_verdicts_from_the_status
 def test_the_old_file_has_its_provenance_case_run_and_traces():
     prov = store.provenance(OLD)
     assert prov["format"] == store.FORMAT and prov["format_version"] == store.FORMAT_VERSION
-    assert prov["spec_name"] == "smoke" and prov["metric_keys"] == list(ALL_METRIC_KEYS)
+    assert prov["spec_name"] == "smoke" and prov["metric_keys"] == list(EXPECTED[0]["metrics"])
     assert len(prov["sessions"]) == 1 and prov["sessions"][0]["started"].endswith("+0000")
     rid = EXPECTED[0]["run_id"]
     case = store.read_case(OLD, rid)
@@ -97,7 +96,9 @@ def test_the_old_file_has_its_provenance_case_run_and_traces():
 
 #: metrics whose definition changed since the old file was written (docs/metrics.md): their
 #: old values are not expected back from today's code
-REDEFINED: frozenset[str] = frozenset()
+REDEFINED: frozenset[str] = frozenset(
+    k + s for k in ("overshoot_pct", "settling_time_s", "chatter_rate_hz") for s in ("", "_down")
+)
 
 
 def _by_label(records: list[store.RunRecord]) -> dict[tuple[str, str], dict[str, float]]:

@@ -39,6 +39,17 @@ DEFAULT_ABS: Mapping[str, float] = {
     "rms_error_N": 1e-6,
     "oscillation_count": 0.0,
     "chatter_rate_hz": 0.0,
+    "lag_s": 1e-9,
+    "lag_10_s": 1e-9,
+    "lag_90_s": 1e-9,
+    "peak_time_s": 1e-9,
+    "ref_rise_time_s": 1e-9,
+    "iae_transition_Ns": 1e-9,
+    "overshoot_target_pct": 1e-6,
+    "undershoot_pct": 1e-6,
+    "max_error_N": 1e-6,
+    "oscillates": 0.0,
+    "band_exits": 0.0,
 }
 WILDCARD = "*"  #: in a study or run override: every metric
 _TOL_KEYS = ("abs", "rel")
