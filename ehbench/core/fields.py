@@ -1,15 +1,19 @@
 """Field helpers shared by every frozen parameter dataclass.
 
 Each parameter is declared with :func:`fld`, which records its SI unit, a one-line
-description and optional bounds in the field metadata. :func:`check_bounds` is called from
-``__post_init__`` so that a dataclass built from Python is validated exactly like one built
-from a YAML spec (``ehbench.study.spec`` reads the same metadata for unit conversion).
+description, optional bounds (a hard check) and, for a dimensional field, its *plausible
+range* with a display unit (a plain number without a unit is accepted only inside it, see
+:func:`ehbench.core.units.plausibility_error`) in the field metadata. :func:`check_bounds`
+is called from ``__post_init__`` so that a dataclass built from Python is validated exactly
+like one built from a YAML spec (``ehbench.core.strict`` reads the same metadata for unit
+conversion and the plausibility check, which applies to spec values only).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import typing
 from typing import Any
 
 
@@ -20,10 +24,16 @@ def fld(
     lo: float | None = None,
     hi: float | None = None,
     lo_open: bool = False,
+    plausible: tuple[float, float] | None = None,
+    shown: str = "",
 ) -> Any:
-    """Declare a parameter field with its unit [SI], description and bounds
+    """Declare a parameter field with its unit [SI], description, bounds, plausible range
+    ``(low, high)`` [SI] and display unit ``shown`` for messages
     (``default=dataclasses.MISSING`` for a required field)."""
-    meta = {"unit": unit, "doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open}
+    if plausible is not None and not plausible[0] < plausible[1]:
+        raise ValueError(f"plausible range {plausible!r}: low must be < high")
+    meta = {"unit": unit, "doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open,
+            "plausible": plausible, "shown": shown}  # fmt: skip
     if isinstance(default, (list, dict)):
         raise TypeError("mutable defaults are not allowed")
     if default is dataclasses.MISSING:  # a required field
@@ -32,15 +42,20 @@ def fld(
 
 
 def _bound_error(obj: Any, f: dataclasses.Field, value: float) -> str | None:
-    lo, hi, lo_open = f.metadata.get("lo"), f.metadata.get("hi"), f.metadata.get("lo_open")
-    unit = f.metadata.get("unit") or "-"
+    return bound_error(f.name, f.metadata, value)
+
+
+def bound_error(name: str, meta: Any, value: float) -> str | None:
+    """The message if ``value`` breaks the hard bounds declared in ``meta``, else None."""
+    lo, hi, lo_open = meta.get("lo"), meta.get("hi"), meta.get("lo_open")
+    unit = meta.get("unit") or "-"
     if isinstance(value, float) and not math.isfinite(value):
-        return f"{f.name}: {value!r} is not a finite number [{unit}]"
+        return f"{name}: {value!r} is not a finite number [{unit}]"
     if lo is not None and (value <= lo if lo_open else value < lo):
         op = ">" if lo_open else ">="
-        return f"{f.name}: {value!r} is not {op} {lo} [{unit}]"
+        return f"{name}: {value!r} is not {op} {lo} [{unit}]"
     if hi is not None and value > hi:
-        return f"{f.name}: {value!r} is not <= {hi} [{unit}]"
+        return f"{name}: {value!r} is not <= {hi} [{unit}]"
     return None
 
 
@@ -61,3 +76,39 @@ def unit_of(cls: type, name: str) -> str:
         if f.name == name:
             return str(f.metadata.get("unit", ""))
     raise KeyError(name)
+
+
+def _dimensional(f: dataclasses.Field) -> bool:
+    from ehbench.core.units import is_dimensional  # pint only when asked
+
+    return is_dimensional(str(f.metadata.get("unit", "")))
+
+
+def plausible_fields(cls: type, prefix: str) -> list[tuple[str, dataclasses.Field]]:
+    """(dotted key, field) of every dimensional field of dataclass ``cls`` and of its
+    nested dataclasses (by their declared types), in declaration order."""
+    rows: list[tuple[str, dataclasses.Field]] = []
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        key = f"{prefix}.{f.name}" if prefix else f.name
+        if dataclasses.is_dataclass(hints[f.name]):
+            rows += plausible_fields(hints[f.name], key)
+        elif f.metadata and _dimensional(f):
+            rows.append((key, f))
+    return rows
+
+
+def implausible_declarations(cls: type, prefix: str) -> list[str]:
+    """Every dimensional field of ``cls`` (nested included) without a plausible range, or
+    whose default lies outside it: the walker behind tests/test_units.py."""
+    bad = []
+    for key, f in plausible_fields(cls, prefix):
+        rng = f.metadata.get("plausible")
+        if rng is None:
+            bad.append(f"{key}: no plausible range")
+            continue
+        default = f.default
+        values = default if isinstance(default, tuple) else (default,)
+        if default is not dataclasses.MISSING and not all(rng[0] <= v <= rng[1] for v in values):
+            bad.append(f"{key}: default {default!r} outside the plausible {rng!r}")
+    return bad

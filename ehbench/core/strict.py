@@ -1,8 +1,9 @@
 """Strict construction of frozen parameter dataclasses from plain dicts (YAML, JSON).
 
 One generic function, :func:`merge`, walks a dataclass's fields: nested dataclasses recurse,
-floats go through :func:`ehbench.core.units.to_si` with the field's declared unit, ints, bools,
-strings and tuples are type-checked. Unknown keys are errors. Every error is a
+floats go through :func:`ehbench.core.units.to_si` with the field's declared unit (a plain
+number without a unit must lie in the field's plausible range, if it declares one), ints,
+bools, strings and tuples are type-checked. Unknown keys are errors. Every error is a
 :class:`SpecError` whose message starts with the dotted key path.
 """
 
@@ -14,7 +15,8 @@ from functools import cache
 from typing import Any
 
 from ehbench.core.errors import EhbenchError
-from ehbench.core.units import to_si
+from ehbench.core.fields import bound_error
+from ehbench.core.units import SIValue, plain_number, plausibility_error, to_si
 
 
 class SpecError(EhbenchError, ValueError):
@@ -30,7 +32,7 @@ def _join(path: str, key: str) -> str:
     return f"{path}.{key}" if path else key
 
 
-def _convert_scalar(tp: Any, value: Any, unit: str, path: str) -> Any:
+def _convert_scalar(tp: Any, value: Any, meta: Any, path: str) -> Any:
     if tp is bool:
         if not isinstance(value, bool):
             raise SpecError(f"{path}: expected true or false, got {value!r}")
@@ -43,19 +45,36 @@ def _convert_scalar(tp: Any, value: Any, unit: str, path: str) -> Any:
         if not isinstance(value, str):
             raise SpecError(f"{path}: expected a string, got {value!r}")
         return value
+    unit = meta.get("unit", "")
     try:
-        return to_si(value, unit)
+        x = to_si(value, unit)
     except ValueError as exc:
         raise SpecError(f"{path}: {exc}") from None
+    _check_plausible(value, x, meta, path)
+    return x
 
 
-def _convert(tp: Any, value: Any, unit: str, path: str) -> Any:
+def _check_plausible(value: Any, x: float, meta: Any, path: str) -> None:
+    """A plain number (no unit) outside the field's plausible range is an error; values
+    with a unit, computed ones (:class:`SIValue`) and ones breaking the hard bounds (which
+    ``__post_init__`` reports in its own words) are left alone."""
+    plausible = meta.get("plausible")
+    if plausible is None or isinstance(value, SIValue) or plain_number(value) is None:
+        return
+    if bound_error("", meta, x) is not None:
+        return
+    msg = plausibility_error(value, x, meta.get("unit", ""), plausible, meta.get("shown", ""))
+    if msg:
+        raise SpecError(f"{path}: {msg}")
+
+
+def _convert(tp: Any, value: Any, meta: Any, path: str) -> Any:
     if typing.get_origin(tp) is tuple:
         if not isinstance(value, (list, tuple)) or not value:
             raise SpecError(f"{path}: expected a non-empty list, got {value!r}")
         (item,) = {a for a in typing.get_args(tp) if a is not Ellipsis}
-        return tuple(_convert(item, v, unit, f"{path}[{j}]") for j, v in enumerate(value))
-    return _convert_scalar(tp, value, unit, path)
+        return tuple(_convert(item, v, meta, f"{path}[{j}]") for j, v in enumerate(value))
+    return _convert_scalar(tp, value, meta, path)
 
 
 def merge(base: Any, data: Any, path: str = "") -> Any:
@@ -77,7 +96,7 @@ def merge(base: Any, data: Any, path: str = "") -> Any:
             inner = tp if isinstance(base, type) else getattr(base, name)
             values[name] = merge(inner, value, sub)
         else:
-            values[name] = _convert(tp, value, f.metadata.get("unit", ""), sub)
+            values[name] = _convert(tp, value, f.metadata, sub)
     return _instantiate(cls, base, values, path)
 
 
