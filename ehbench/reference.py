@@ -192,10 +192,10 @@ class SmoothStep(_Kind):
         Time constant of the tanh [s], > 0 (the paper uses 0.02 s).
     """
 
-    F0: float = fld(MISSING, "N")
-    F1: float = fld(MISSING, "N")
-    t0: float = fld(MISSING, "s")
-    T: float = fld(MISSING, "s")
+    F0: float = fld(MISSING, "N", plausible=(-5e4, 5e4), shown="kN")
+    F1: float = fld(MISSING, "N", plausible=(-5e4, 5e4), shown="kN")
+    t0: float = fld(MISSING, "s", plausible=(0.0, 3600.0), shown="s")
+    T: float = fld(MISSING, "s", plausible=(1e-4, 10.0), shown="ms")
 
     def __post_init__(self) -> None:
         _check_fields(self, positive=("T",))
@@ -231,10 +231,10 @@ class Tanh(_Kind):
         Mean level [N], 0 by default.
     """
 
-    A_F: float = fld(MISSING, "N")
-    t0: float = fld(MISSING, "s")
-    T: float = fld(MISSING, "s")
-    offset: float = fld(0.0, "N")
+    A_F: float = fld(MISSING, "N", plausible=(-5e4, 5e4), shown="kN")
+    t0: float = fld(MISSING, "s", plausible=(0.0, 3600.0), shown="s")
+    T: float = fld(MISSING, "s", plausible=(1e-4, 10.0), shown="ms")
+    offset: float = fld(0.0, "N", plausible=(-5e4, 5e4), shown="kN")
 
     def __post_init__(self) -> None:
         _check_fields(self, positive=("T",))
@@ -271,11 +271,11 @@ class Pulse(_Kind):
         Time constant of both tanh steps [s], > 0.
     """
 
-    F0: float = fld(MISSING, "N")
-    F1: float = fld(MISSING, "N")
-    t_on: float = fld(MISSING, "s")
-    t_off: float = fld(MISSING, "s")
-    T: float = fld(MISSING, "s")
+    F0: float = fld(MISSING, "N", plausible=(-5e4, 5e4), shown="kN")
+    F1: float = fld(MISSING, "N", plausible=(-5e4, 5e4), shown="kN")
+    t_on: float = fld(MISSING, "s", plausible=(0.0, 3600.0), shown="s")
+    t_off: float = fld(MISSING, "s", plausible=(0.0, 3600.0), shown="s")
+    T: float = fld(MISSING, "s", plausible=(1e-4, 10.0), shown="ms")
 
     def __post_init__(self) -> None:
         _check_fields(self, positive=("T",))
@@ -320,11 +320,11 @@ class Sine(_Kind):
         Start time [s], 0 by default.
     """
 
-    offset: float = fld(MISSING, "N")
-    amplitude: float = fld(MISSING, "N")
-    frequency: float = fld(MISSING, "Hz")
+    offset: float = fld(MISSING, "N", plausible=(-5e4, 5e4), shown="kN")
+    amplitude: float = fld(MISSING, "N", plausible=(-5e4, 5e4), shown="kN")
+    frequency: float = fld(MISSING, "Hz", plausible=(1e-3, 1e3), shown="Hz")
     phase: float = fld(0.0, "rad")
-    t0: float = fld(0.0, "s")
+    t0: float = fld(0.0, "s", plausible=(0.0, 3600.0), shown="s")
 
     def __post_init__(self) -> None:
         _check_fields(self, positive=("frequency",))
@@ -363,12 +363,12 @@ class Chirp(_Kind):
         Sweep duration [s], > 0.
     """
 
-    offset: float = fld(MISSING, "N")
-    amplitude: float = fld(MISSING, "N")
-    f0: float = fld(MISSING, "Hz")
-    f1: float = fld(MISSING, "Hz")
-    t0: float = fld(MISSING, "s")
-    duration: float = fld(MISSING, "s")
+    offset: float = fld(MISSING, "N", plausible=(-5e4, 5e4), shown="kN")
+    amplitude: float = fld(MISSING, "N", plausible=(-5e4, 5e4), shown="kN")
+    f0: float = fld(MISSING, "Hz", plausible=(1e-3, 1e3), shown="Hz")
+    f1: float = fld(MISSING, "Hz", plausible=(1e-3, 1e3), shown="Hz")
+    t0: float = fld(MISSING, "s", plausible=(0.0, 3600.0), shown="s")
+    duration: float = fld(MISSING, "s", plausible=(1e-3, 3600.0), shown="s")
 
     def __post_init__(self) -> None:
         _check_fields(self, positive=("f0", "f1", "duration"))
@@ -402,9 +402,9 @@ class Blocks(_Kind):
         Time constant of every tanh step [s], > 0.
     """
 
-    levels: tuple[float, ...] = fld(MISSING, "N")
-    times: tuple[float, ...] = fld(MISSING, "s")
-    T: float = fld(MISSING, "s")
+    levels: tuple[float, ...] = fld(MISSING, "N", plausible=(-5e4, 5e4), shown="kN")
+    times: tuple[float, ...] = fld(MISSING, "s", plausible=(0.0, 3600.0), shown="s")
+    T: float = fld(MISSING, "s", plausible=(1e-4, 10.0), shown="ms")
 
     def __post_init__(self) -> None:
         # Accept lists from spec parsing but store tuples, so the dataclass stays hashable.

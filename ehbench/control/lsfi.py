@@ -82,12 +82,20 @@ class LSFIParams:
     design: str = fld("poles", "", "'poles' (place_poles) or 'lqr' (continuous ARE)")
     wn: tuple[float, ...] = fld((133.09412642613887, 1222.0369950153267), "rad/s", "natural "
                                 "frequencies of the two pole pairs: (force/integral pair, "
-                                "hydraulic pair)")  # fmt: skip
+                                "hydraulic pair)", plausible=(1.0, 1e4), shown="rad/s")  # fmt: skip
     zeta: tuple[float, ...] = fld((0.7, 0.059492718210623456), "", "damping ratios of the "
                                   "two pole pairs")  # fmt: skip
     q_diag: tuple[float, ...] = fld((0.0, 0.0, 0.0, 0.0, 1.0), "", "LQR state weights (SI: "
                                     "1/m^2, s^2/m^2, 1/Pa^2, 1/Pa^2, 1/(N s)^2)")  # fmt: skip
-    r: float = fld(1.0, "1/A^2", "LQR input weight", lo=0.0, lo_open=True)
+    r: float = fld(
+        1.0,
+        "1/A^2",
+        "LQR input weight",
+        lo=0.0,
+        lo_open=True,
+        plausible=(1e-6, 1e12),
+        shown="1/A^2",
+    )
     gain_scale: float = fld(1.0, "", "factor on the designed gains K (1: the design; the "
                             "gain-margin check of ehbench.tune runs it at 2)", lo=0.0,
                             lo_open=True)  # fmt: skip

@@ -45,7 +45,15 @@ N_STATE = 1  # previous sign of i_v
 class NLCParams:
     """Near IO linearising controller (Eq 22)."""
 
-    k_o: float = fld(750.0, "1/s", "error dynamics gain of Eq (21)", lo=0.0, lo_open=True)
+    k_o: float = fld(
+        750.0,
+        "1/s",
+        "error dynamics gain of Eq (21)",
+        lo=0.0,
+        lo_open=True,
+        plausible=(1.0, 5e3),
+        shown="1/s",
+    )
     model: PlantModel = PlantModel()
     ff: float = fld(1.0, "-", "gain on the reference derivative dF_d/dt in v (1 in Eq 22)", lo=0.0)
 

@@ -70,13 +70,28 @@ N_STATE = 5
 class NLCLFParams:
     """Load-force NLC (Eq 25) with a load cell and smooth friction and inertia estimates."""
 
-    k_l: float = fld(750.0, "1/s", "error dynamics gain of Eq (26)", lo=0.0, lo_open=True)
+    k_l: float = fld(
+        750.0,
+        "1/s",
+        "error dynamics gain of Eq (26)",
+        lo=0.0,
+        lo_open=True,
+        plausible=(1.0, 5e3),
+        shown="1/s",
+    )
     v_eps: float = fld(5e-3, "m/s", "smoothing velocity of the friction estimate's tanh",
-                       lo=0.0, lo_open=True)  # fmt: skip
+                       lo=0.0, lo_open=True, plausible=(1e-6, 0.1), shown="mm/s")  # fmt: skip
     accel: str = fld("lvdt", "", "acceleration estimate: 'lvdt' or 'newton'")
     tau_f: float = fld(2e-3, "s", "low-pass time constant of the acceleration and jerk "
-                       "estimates", lo=0.0)  # fmt: skip
-    g: float = fld(9.80665, "m/s^2", "gravity in the 'newton' acceleration estimate", lo=0.0)
+                       "estimates", lo=0.0, plausible=(0.0, 0.1), shown="ms")  # fmt: skip
+    g: float = fld(
+        9.80665,
+        "m/s^2",
+        "gravity in the 'newton' acceleration estimate",
+        lo=0.0,
+        plausible=(0.0, 20.0),
+        shown="m/s^2",
+    )
     model: PlantModel = PlantModel()
 
     def __post_init__(self) -> None:

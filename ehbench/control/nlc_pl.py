@@ -42,7 +42,15 @@ from ehbench.rig.signals import Y_DFD, Y_FD, Y_PB, Y_PT, Y_V, Y_X
 class NLCPLParams:
     """Load-pressure NLC (Eqs 30-35) for a symmetric actuator."""
 
-    k_o: float = fld(750.0, "1/s", "error dynamics gain of Eq (21)", lo=0.0, lo_open=True)
+    k_o: float = fld(
+        750.0,
+        "1/s",
+        "error dynamics gain of Eq (21)",
+        lo=0.0,
+        lo_open=True,
+        plausible=(1.0, 5e3),
+        shown="1/s",
+    )
     model: PlantModel = PlantModel()
     ff: float = fld(1.0, "-", "gain on the reference derivative dF_d/dt in v (1 in Eq 22)", lo=0.0)
 

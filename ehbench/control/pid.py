@@ -44,10 +44,38 @@ N_STATE = 4
 class PIDParams:
     """PID on the pressure-force error with filtered derivative and clamping anti-windup."""
 
-    Kp: float = fld(2.259014077539678e-06, "A/N", "proportional gain", lo=0.0)
-    Ki: float = fld(0.0007719639010815244, "A/(N*s)", "integral gain", lo=0.0)
-    Kd: float = fld(2.4084234590634847e-09, "A*s/N", "derivative gain", lo=0.0)
-    tau_d: float = fld(1e-3, "s", "time constant of the derivative low-pass (0: none)", lo=0.0)
+    Kp: float = fld(
+        2.259014077539678e-06,
+        "A/N",
+        "proportional gain",
+        lo=0.0,
+        plausible=(0.0, 1e-4),
+        shown="mA/kN",
+    )
+    Ki: float = fld(
+        0.0007719639010815244,
+        "A/(N*s)",
+        "integral gain",
+        lo=0.0,
+        plausible=(0.0, 0.1),
+        shown="mA/(kN*s)",
+    )
+    Kd: float = fld(
+        2.4084234590634847e-09,
+        "A*s/N",
+        "derivative gain",
+        lo=0.0,
+        plausible=(0.0, 1e-6),
+        shown="mA*ms/kN",
+    )
+    tau_d: float = fld(
+        1e-3,
+        "s",
+        "time constant of the derivative low-pass (0: none)",
+        lo=0.0,
+        plausible=(0.0, 0.1),
+        shown="ms",
+    )
     model: PlantModel = PlantModel()
 
     def __post_init__(self) -> None:

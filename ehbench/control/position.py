@@ -42,11 +42,27 @@ N_STATE = 1
 class PositionPIParams:
     """PI position controller with velocity feed-forward (kind ``position_pi``)."""
 
-    kp: float = fld(2.0, "A/m", "proportional gain (2 mA per mm of error)", lo=0.0)
-    ki: float = fld(10.0, "A/(m*s)", "integral gain", lo=0.0)
-    kff: float = fld(0.0, "A*s/m", "feed-forward of the reference velocity dx_d/dt", lo=0.0)
+    kp: float = fld(
+        2.0,
+        "A/m",
+        "proportional gain (2 mA per mm of error)",
+        lo=0.0,
+        plausible=(0.0, 100.0),
+        shown="mA/mm",
+    )
+    ki: float = fld(
+        10.0, "A/(m*s)", "integral gain", lo=0.0, plausible=(0.0, 1e4), shown="mA/(mm*s)"
+    )
+    kff: float = fld(
+        0.0,
+        "A*s/m",
+        "feed-forward of the reference velocity dx_d/dt",
+        lo=0.0,
+        plausible=(0.0, 10.0),
+        shown="mA*s/mm",
+    )
     i_max: float = fld(0.05, "A", "output limit (the valve's rated current)", lo=0.0,
-                       lo_open=True)  # fmt: skip
+                       lo_open=True, plausible=(1e-3, 1.0), shown="mA")  # fmt: skip
 
     def __post_init__(self) -> None:
         check_bounds(self)
@@ -95,12 +111,12 @@ class PositionChirp:
         Sweep duration [s], > 0.
     """
 
-    offset: float = fld(MISSING, "m")
-    amplitude: float = fld(MISSING, "m")
-    f0: float = fld(MISSING, "Hz")
-    f1: float = fld(MISSING, "Hz")
-    t0: float = fld(MISSING, "s")
-    duration: float = fld(MISSING, "s")
+    offset: float = fld(MISSING, "m", plausible=(-0.5, 0.5), shown="mm")
+    amplitude: float = fld(MISSING, "m", plausible=(-0.5, 0.5), shown="mm")
+    f0: float = fld(MISSING, "Hz", plausible=(1e-3, 1e3), shown="Hz")
+    f1: float = fld(MISSING, "Hz", plausible=(1e-3, 1e3), shown="Hz")
+    t0: float = fld(MISSING, "s", plausible=(0.0, 3600.0), shown="s")
+    duration: float = fld(MISSING, "s", plausible=(1e-3, 3600.0), shown="s")
 
     def __post_init__(self) -> None:
         self._sweep()  # the same checks as the force chirp

@@ -40,13 +40,36 @@ N_STATE = 1  # previous sign of i_v
 class SMCParams:
     """Sliding-mode controller of Eq (36) with boundary layer Phi."""
 
-    Phi: float = fld(200.0, "N", "boundary layer thickness", lo=0.0, lo_open=True)
+    Phi: float = fld(
+        200.0,
+        "N",
+        "boundary layer thickness",
+        lo=0.0,
+        lo_open=True,
+        plausible=(1.0, 1e4),
+        shown="N",
+    )
     gain: str = fld("given", "", "'given' (use K) or 'bounds' (K from Eq (38) each sample)")
     K: float = fld(1.5e5, "N/s", "switching gain (given); K/Phi = 750 1/s is the nominal "
-                   "NLC inside the layer", lo=0.0)  # fmt: skip
+                   "NLC inside the layer", lo=0.0, plausible=(0.0, 1e8), shown="kN/s")  # fmt: skip
     delta_g: float = fld(1.3, "", "input gain ratio bound of Eq (38), >= 1", lo=1.0)
-    delta_f: float = fld(2.0e4, "N/s", "bound on |f_F - f_F_hat| of Eq (38)", lo=0.0)
-    eta: float = fld(1.0e4, "N/s", "reaching rate of Eq (38)", lo=0.0, lo_open=True)
+    delta_f: float = fld(
+        2.0e4,
+        "N/s",
+        "bound on |f_F - f_F_hat| of Eq (38)",
+        lo=0.0,
+        plausible=(0.0, 1e8),
+        shown="kN/s",
+    )
+    eta: float = fld(
+        1.0e4,
+        "N/s",
+        "reaching rate of Eq (38)",
+        lo=0.0,
+        lo_open=True,
+        plausible=(1.0, 1e8),
+        shown="kN/s",
+    )
     model: PlantModel = PlantModel()
 
     def __post_init__(self) -> None:
