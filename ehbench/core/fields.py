@@ -112,3 +112,34 @@ def implausible_declarations(cls: type, prefix: str) -> list[str]:
         if default is not dataclasses.MISSING and not all(rng[0] <= v <= rng[1] for v in values):
             bad.append(f"{key}: default {default!r} outside the plausible {rng!r}")
     return bad
+
+
+def plausible_table(sections: list[tuple[str, type]]) -> str:
+    """The Markdown table of the plausible ranges of ``(prefix, dataclass)`` sections
+    (nested dataclasses included, a nested one listed once under the first prefix that
+    reaches it); rows equal but for the class are merged. docs/spec-format.md holds it."""
+    from ehbench.core.units import format_si
+
+    rows: dict[tuple[str, ...], list[str]] = {}
+    seen: set[int] = set()
+    for prefix, cls in sections:
+        for key, f in plausible_fields(cls, prefix):
+            owner = _owner(cls, key[len(prefix) + 1 :])
+            rng, unit, shown = f.metadata.get("plausible"), f.metadata["unit"], f.metadata["shown"]
+            if id(f) in seen and owner is not cls:
+                continue
+            seen.add(id(f))
+            span = "" if rng is None else "..".join(format_si(b, unit, shown) for b in rng)
+            rows.setdefault((key, unit, span, shown), []).append(owner.__name__)
+    lines = ["| key | unit [SI] | plausible | display unit | in |", "|---|---|---|---|---|"]
+    for (key, unit, span, shown), owners in rows.items():
+        lines.append(f"| `{key}` | {unit} | {span} | {shown} | {', '.join(owners)} |")
+    return "\n".join(lines)
+
+
+def _owner(cls: type, rest: str) -> type:
+    """The dataclass that declares the dotted field ``rest`` of ``cls``."""
+    *parents, _ = rest.split(".")
+    for part in parents:
+        cls = typing.get_type_hints(cls)[part]
+    return cls

@@ -89,7 +89,7 @@ def prefixed_units(unit: str) -> tuple[tuple[str, float], ...]:
         return ()
     symbol, power, rest = m.group(1), int(m.group(2) or 1), m.group(3) or ""
     tail = f"^{power}" if power > 1 else ""
-    prefixes = list(_PREFIXES)
+    prefixes = [(p, f) for p, f in _PREFIXES if f < 1 or symbol != "s"]  # no 'ks'
     if power > 1 and symbol == "m":
         prefixes.insert(3, ("c", 1e-2))
     return tuple((f"{p}{symbol}{tail}{rest}", f**power) for p, f in prefixes)

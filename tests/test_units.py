@@ -1,0 +1,179 @@
+"""The units trap: a bare number is SI, so it is accepted only inside the field's plausible
+range (``--set controller.model.beta_e=850`` is 850 Pa: refused, with the unit meant), and
+plain numbers parse in any float notation (``'1e3'``, ``'4e-5'``).
+
+``python tests/test_units.py`` prints the table of plausible ranges that
+docs/spec-format.md holds (a test below checks that the two agree).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from ehbench.control import CONTROLLERS
+from ehbench.control.model import PlantModel
+from ehbench.control.position import PositionChirp
+from ehbench.core.fields import fld, implausible_declarations, plausible_table
+from ehbench.core.strict import SpecError, merge
+from ehbench.core.units import SIValue, plausibility_error, to_si
+from ehbench.reference import REFERENCES
+from ehbench.rig.params import RigParams
+from ehbench.rig.presets import PRESETS
+from ehbench.study.spec import load_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+NOMINAL = ROOT / "experiments" / "nominal.yaml"
+BETA_MSG = (
+    "controller.model.beta_e: 850 is 850 Pa, outside the plausible 100 MPa..5 GPa; "
+    "did you mean '850 MPa'?"
+)
+
+
+def sections() -> list[tuple[str, type]]:
+    """Every parameter dataclass a spec can set: the rig, the controller's model, each
+    controller kind, each reference kind, the position chirp."""
+    out: list[tuple[str, type]] = [("rig", RigParams), ("controller.model", PlantModel)]
+    out += [("controller", e.params_cls) for e in CONTROLLERS.values()]
+    out += [("reference", cls) for cls in REFERENCES.values()]
+    return out + [("chirps[]", PositionChirp)]
+
+
+# --- the trap, reproduced -----------------------------------------------------------------
+
+
+def test_a_bare_bulk_modulus_in_pa_is_refused_with_the_unit_meant():
+    with pytest.raises(SpecError) as exc:
+        load_spec(NOMINAL, ["controller.model.beta_e=850"])
+    assert str(exc.value) == BETA_MSG
+
+
+def test_the_console_script_exits_2_with_one_line():
+    exe = Path(sys.executable).with_name("ehbench")
+    cmd = [str(exe), "simulate", str(NOMINAL), "--set", "controller.model.beta_e=850"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
+    assert proc.returncode == 2
+    assert proc.stdout == ""
+    assert proc.stderr.splitlines() == [f"ehbench: error: {BETA_MSG}"]
+
+
+@pytest.mark.parametrize("value", ["850 MPa", "0.85 GPa", 850e6, "850e6", 850_000_000])
+def test_a_unit_or_a_plausible_si_number_is_accepted(value):
+    spec = load_spec(NOMINAL, [f"controller.model.beta_e={value}"])
+    assert spec.base.controller.model.beta_e == pytest.approx(850e6, rel=1e-12)
+
+
+def test_a_value_with_a_unit_is_never_refused_for_plausibility():
+    spec = load_spec(NOMINAL, ["controller.model.beta_e=50 GPa"])
+    assert spec.base.controller.model.beta_e == 50e9
+
+
+# --- plain numbers in any float notation --------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("text", "unit", "si"),
+    [("1e3", "1/s", 1e3), ("4e-5", "m^3", 4e-5), ("-2.5E+06", "Pa", -2.5e6), ("750", "1/s", 750.0),
+     (" .5 ", "", 0.5), ("3.", "m", 3.0)],
+)  # fmt: skip
+def test_plain_number_strings_parse_as_numbers(text, unit, si):
+    assert to_si(text, unit) == si
+
+
+def test_float_notation_in_overrides_and_specs():
+    spec = load_spec(NOMINAL, ["controller.k_o=1e3", "controller.model.V_b=4e-5"])
+    assert spec.base.controller.k_o == 1000.0
+    assert spec.base.controller.model.V_b == 4e-5
+    model = merge(PlantModel, {"C_L": "2e-12", "beta_e": "8.5e8"}, "controller.model")
+    assert (model.C_L, model.beta_e) == (2e-12, 850e6)
+
+
+# --- the messages -------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [("controller.k_o=0.75",
+      "controller.k_o: 0.75 is 0.75 1/s, outside the plausible 1 1/s..5000 1/s"),
+     ("controller.model.C_L=0.5", "controller.model.C_L: 0.5 is 0.5 m^3/(s*Pa), outside the "
+      "plausible -10 cm^3/(s*MPa)..10 cm^3/(s*MPa); did you mean '0.5 cm^3/(s*MPa)'?"),
+     ("rig.supply.p_S=20.7", "rig.supply.p_S: 20.7 is 20.7 Pa, outside the plausible "
+      "1 MPa..50 MPa; did you mean '20.7 MPa'?"),
+     ("rig.actuator.V_b=40", "rig.actuator.V_b: 40 is 40 m^3, outside the plausible "
+      "5 cm^3..1000 cm^3; did you mean '40 cm^3'?"),
+     ("rig.valve.i_rated=50", "rig.valve.i_rated: 50 is 50 A, outside the plausible "
+      "1 mA..1 A; did you mean '50 mA'?"),
+     ("reference.T=20", "reference.T: 20 is 20 s, outside the plausible 100 us..10 s; "
+      "did you mean '20 ms'?")],
+)  # fmt: skip
+def test_implausible_bare_numbers_name_the_unit_meant(override, message):
+    with pytest.raises(SpecError) as exc:
+        load_spec(NOMINAL, [override])
+    assert str(exc.value) == message
+
+
+def test_hard_bounds_keep_their_own_message_and_zero_needs_no_unit():
+    with pytest.raises(SpecError, match=r"^controller\.k_o: -1\.0 is not > 0\.0 \[1/s\]$"):
+        load_spec(NOMINAL, ["controller.k_o=-1"])
+    assert load_spec(NOMINAL, ["rig.supply.p_R=0"]).base.rig.supply.p_R == 0.0
+
+
+def test_dimensionless_and_computed_values_are_not_checked():
+    spec = load_spec(NOMINAL, ["rig.valve.zeta=1e3", "controller.ff=40"])
+    assert spec.base.rig.valve.zeta == 1e3
+    model = merge(PlantModel(), {"beta_e": SIValue(20e9)}, "controller.model")
+    assert model.beta_e == 20e9
+
+
+def test_no_suggestion_when_no_unit_fits():
+    assert plausibility_error(7, 7.0, "Pa", (1e8, 5e9), "MPa") == (
+        "7 is 7 Pa, outside the plausible 100 MPa..5 GPa"
+    )
+
+
+# --- every dimensional field declares a plausible range -----------------------------------
+
+
+def test_every_dimensional_field_has_a_plausible_range_containing_its_default():
+    bad = [msg for prefix, cls in sections() for msg in implausible_declarations(cls, prefix)]
+    assert bad == []
+
+
+def test_the_walker_reports_a_field_without_a_range():
+    @dataclasses.dataclass(frozen=True)
+    class Bad:
+        x: float = fld(1.0, "m", "no range")
+        y: float = fld(5.0, "m", "default outside", plausible=(0.0, 1.0), shown="mm")
+        z: float = fld(1.0, "", "dimensionless: exempt")
+        model: PlantModel = PlantModel()
+
+    assert implausible_declarations(Bad, "bad") == [
+        "bad.x: no plausible range",
+        "bad.y: default 5.0 outside the plausible (0.0, 1.0)",
+    ]
+
+
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_the_presets_lie_inside_the_plausible_ranges(name):
+    rig = PRESETS[name]()
+    for section in dataclasses.fields(rig):
+        obj = getattr(rig, section.name)
+        for f in dataclasses.fields(obj):
+            rng, value = f.metadata.get("plausible"), getattr(obj, f.name)
+            assert rng is None or rng[0] <= value <= rng[1], (section.name, f.name, value)
+
+
+def test_the_doc_table_matches_the_declarations():
+    text = (ROOT / "docs" / "spec-format.md").read_text()
+    m = re.search(r"<!-- plausible: begin -->\n(.*?)\n<!-- plausible: end -->", text, re.S)
+    assert m, "docs/spec-format.md lacks the plausible-range table"
+    assert m.group(1) == plausible_table(sections()), "regenerate: python tests/test_units.py"
+
+
+if __name__ == "__main__":
+    print(plausible_table(sections()))
