@@ -99,7 +99,7 @@ def test_float_notation_in_overrides_and_specs():
 @pytest.mark.parametrize(
     ("override", "message"),
     [("controller.k_o=0.75",
-      "controller.k_o: 0.75 is 0.75 1/s, outside the plausible 1 1/s..5000 1/s"),
+      "controller.k_o: 0.75 is 0.75 1/s, outside the plausible 1 1/s..50000 1/s"),
      ("controller.model.C_L=0.5", "controller.model.C_L: 0.5 is 0.5 m^3/(s*Pa), outside the "
       "plausible -10 cm^3/(s*MPa)..10 cm^3/(s*MPa); did you mean '0.5 cm^3/(s*MPa)'?"),
      ("rig.supply.p_S=20.7", "rig.supply.p_S: 20.7 is 20.7 Pa, outside the plausible "

@@ -51,7 +51,7 @@ class NLCParams:
         "error dynamics gain of Eq (21)",
         lo=0.0,
         lo_open=True,
-        plausible=(1.0, 5e3),
+        plausible=(1.0, 5e4),
         shown="1/s",
     )
     model: PlantModel = PlantModel()

@@ -76,7 +76,7 @@ class NLCLFParams:
         "error dynamics gain of Eq (26)",
         lo=0.0,
         lo_open=True,
-        plausible=(1.0, 5e3),
+        plausible=(1.0, 5e4),
         shown="1/s",
     )
     v_eps: float = fld(5e-3, "m/s", "smoothing velocity of the friction estimate's tanh",

@@ -48,7 +48,7 @@ class NLCPLParams:
         "error dynamics gain of Eq (21)",
         lo=0.0,
         lo_open=True,
-        plausible=(1.0, 5e3),
+        plausible=(1.0, 5e4),
         shown="1/s",
     )
     model: PlantModel = PlantModel()
