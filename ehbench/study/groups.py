@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ehbench.core.strict import SpecError, merge
+from ehbench.core.units import SIValue
 from ehbench.sim.case import Case
 from ehbench.store import Listing, make_listing
 from ehbench.study.bases import group_base, parse_controllers
@@ -240,7 +241,8 @@ def _study_case(
     for a, j in [p for p in rest if not isinstance(p[0].values[p[1]], Scale)]:
         case = _apply(spec, case, a, j, a.values[j])
     for a, j in [p for p in rest if isinstance(p[0].values[p[1]], Scale)]:
-        case = _apply(spec, case, a, j, a.values[j].factor * _float_at(spec, case, a, j))
+        scaled = SIValue(a.values[j].factor * _float_at(spec, case, a, j))  # computed, in SI
+        case = _apply(spec, case, a, j, scaled)
     label = _label(group, assign)
     case = dataclasses.replace(case, label=label)
     params = tuple((a.key, _resolved(case, a, j)) for a, j in assign)

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from ehbench.core.strict import SpecError, merge
-from ehbench.core.units import to_si
+from ehbench.core.units import SIValue, to_si
 from ehbench.sim.metrics import ALL_METRIC_KEYS
 from ehbench.study import keys
 from ehbench.study.bases import group_base, parse_controllers
@@ -389,7 +389,7 @@ def _bounds(
     if not lo < hi:
         raise spec.error(f"{where}[1]", f"must be > low ({lo!r}), got {hi!r}")
     for j, end in enumerate((lo, hi)):  # the key's own bounds hold at both ends
-        section, data = keys.nested(key, end * value if scale else end)
+        section, data = keys.nested(key, SIValue(end * value if scale else end))
         try:
             merge(getattr(base, section), data, section)
         except SpecError as exc:
@@ -404,6 +404,6 @@ def _axes(spec: Spec, path: str, design: Design) -> tuple[Axis, ...]:
     axes = []
     for j, (key, scale) in enumerate(zip(design.keys, design.scale, strict=True)):
         col = [float(v) for v in x[:, j]]
-        values = tuple(Scale(v) for v in col) if scale else tuple(col)
+        values = tuple(Scale(v) for v in col) if scale else tuple(SIValue(v) for v in col)
         axes.append(Axis(key, values, f"{path}.{where}.{key}", ""))
     return tuple(axes)
