@@ -10,7 +10,7 @@ export NUMBA_CACHE_DIR ?= $(CURDIR)/.numba_cache
 $(VENV_STAMP): pyproject.toml
 	python3 -m venv .venv
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e '.[dev,dask,sensitivity]'
+	$(PY) -m pip install -q -e '.[dev,dask,sensitivity,frame]'
 	touch $(VENV_STAMP)
 
 install: $(VENV_STAMP)

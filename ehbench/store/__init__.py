@@ -22,6 +22,7 @@ Reading a results file needs neither numba nor the spec side (pint, yaml).
 from ehbench.core.clock import now_iso
 from ehbench.store.analysis_io import AnalysisGroup, MetricGroup, read_analyses, write_analyses
 from ehbench.store.atomic import fsync_path, put_in_place, replace_atomically
+from ehbench.store.frame import to_frame
 from ehbench.store.journal import Journal, pending_runs
 from ehbench.store.layout import (
     ALL_CHANNELS,
@@ -71,6 +72,7 @@ from ehbench.store.tables import metrics_csv, metrics_json, metrics_md
 from ehbench.store.write import Writer, commit
 
 __all__ = [
+    "to_frame",
     "ALL_CHANNELS",
     "ANALYSIS_GROUP",
     "CHANNEL_SETS",
