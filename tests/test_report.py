@@ -23,6 +23,7 @@ from typer.testing import CliRunner
 
 import ehbench.study.runner as runner
 from ehbench.report import figures as fg
+from ehbench.report import metric_figures as mf
 from ehbench.sim.evaluate import trajectory_metrics
 from ehbench.sim.simulate import Trajectory, simulate
 from ehbench.store import TraceOptions
@@ -168,7 +169,7 @@ def test_progress_line_per_item(report):
     )
 
 
-def test_index_html_self_contained(report):
+def test_index_html_self_contained(report, tiny_results):
     summary, _ = report
     page = (summary.out_dir / "index.html").read_text()
     assert not re.search(r"""(src|href)=["'](https?:)?//""", page)  # nothing fetched
@@ -178,6 +179,14 @@ def test_index_html_self_contained(report):
     assert page.index('id="claims"') < page.index('id="figures"') < page.index('id="metrics"')
     assert "Spec text" in page and "name: tiny" in page  # the spec, collapsed
     assert "ok 3, unstable 1, error 1" in page
+    from ehbench.report.cases import verdict_counts
+    from ehbench.store import read_table
+
+    verdicts = ", ".join(f"{k} {v}" for k, v in verdict_counts(read_table(tiny_results)).items())
+    assert (
+        f"verdicts: {verdicts}" in page
+        and sum(verdict_counts(read_table(tiny_results)).values()) == 5
+    )
     assert page.count("<tr class=") >= 13  # a row per claim
 
 
@@ -376,12 +385,12 @@ def test_sensitivity_figure_with_gaps_and_outliers():
     x = np.array([-50.0, 0.0, 50.0])
     y = {
         (row.key, d): np.array([1.0, np.nan, 2.0])
-        for row in fg.SENSITIVITY_ROWS
+        for row in mf.SENSITIVITY_ROWS
         for d in ("apply", "remove")
     }
     y[("overshoot_pct", "apply")] = np.array([0.1, 0.2, 300.0])
-    fig = fg.sensitivity_figure("S", [fg.Curve("cv", "Cv", x, y)])
-    assert len(fig.axes) == 2 * len(fg.SENSITIVITY_ROWS)
+    fig = mf.sensitivity_figure("S", [mf.Curve("cv", "Cv", x, y)])
+    assert len(fig.axes) == 2 * len(mf.SENSITIVITY_ROWS)
     assert fig.axes[0].get_ylim()[1] < 300.0  # the outlier is written at the edge
     assert any(t.get_text() == "300" for t in fig.axes[0].texts)
 

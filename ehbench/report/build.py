@@ -25,7 +25,7 @@ matplotlib.use("Agg")  # before anything draws; the report never needs a display
 from ehbench import store  # noqa: E402
 from ehbench.analysis import claims as cl  # noqa: E402
 from ehbench.report import html, tables  # noqa: E402
-from ehbench.report.cases import Reader  # noqa: E402
+from ehbench.report.cases import Reader, set_heading, set_name, verdict_counts  # noqa: E402
 from ehbench.report.drawing import Drawn, history_item, save  # noqa: E402
 from ehbench.report.plan import Item, plan  # noqa: E402
 from ehbench.store import RunRecord  # noqa: E402
@@ -79,7 +79,8 @@ def _draw(items: Sequence[Item], say: Progress, notes: list[str]) -> list[Drawn]
         say(f"[{k}/{len(items)}] drawing {item.what}")
         d = item.draw()
         if d is not None:
-            drawn.append(Drawn(replace(d.item, claim_set=item.claim_set), d.files))
+            it = replace(d.item, claim_set=item.claim_set, parent=item.parent, nav=item.nav)
+            drawn.append(Drawn(it, d.files))
         else:
             notes.append(f"{item.what}: nothing to draw")
     return drawn
@@ -96,6 +97,7 @@ class _Read:
     claim_sets: dict[str, list[cl.ClaimResult]]
     drawn: list[Drawn]
     notes: list[str]
+    set_headings: dict[str, str]
 
 
 def _read_and_draw(
@@ -121,7 +123,14 @@ def _read_and_draw(
     if trend is not None:
         say("drawing the nightly metrics history")
         drawn.append(trend)
-    return out, _Read(records, prov, infos, claim_sets, drawn, notes)
+    headings = {s: set_heading(s, _first_case(reader, ev)) for s, ev in sets.items() if set_name(s)}
+    return out, _Read(records, prov, infos, claim_sets, drawn, notes, headings)
+
+
+def _first_case(reader: Reader, ev: cl.Evidence) -> Mapping[str, Any] | None:
+    """The stored case of a claim set's first run (None for an empty set)."""
+    first = next((g[0] for g in ev.groups.values() if g), None)
+    return reader.case(first.run_id) if first is not None else None
 
 
 def _write_files(out: Path, results_path: Path, r: _Read, t_start: float) -> list[Path]:
@@ -145,6 +154,8 @@ def _write_files(out: Path, results_path: Path, r: _Read, t_start: float) -> lis
         mtables,
         r.notes,
         time.perf_counter() - t_start,
+        verdict_counts(r.records),
+        r.set_headings,
     )
     files.append(_write(out / "index.html", html.render(page)))
     return files

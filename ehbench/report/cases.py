@@ -1,5 +1,6 @@
 """Decoding stored cases for the report: zoom windows around the reference's steps, legend
-labels and colours of runs, and the open results file with its cached case reads."""
+labels and colours of runs, run verdicts, the names of the claim sets' references, and the
+open results file with its cached case reads."""
 
 from __future__ import annotations
 
@@ -43,9 +44,65 @@ def windows(case: Mapping[str, Any]) -> list[fg.Window]:
                 f"{name} of the step ({e.F_from / 1e3:g} -> {e.F_to / 1e3:g} kN, t0 = {e.t0:g} s)",
                 max(0.0, e.t0 - hw),
                 stop,
+                e.t0,
+                e.F_from,
+                e.F_to,
             )
         )
     return out or [fg.Window("whole run", 0.0, duration if math.isfinite(duration) else 1.0)]
+
+
+# --- verdicts and the references of the claim sets ---
+
+VERDICT_ORDER = ("ok", "limit_cycle", "saturated", "unstable", "error", "n/a")
+SET_NAMES = {"_alt": "second reference"}  #: claim-set suffix -> what its groups change
+
+
+def verdict_of(rec: Any) -> str:
+    """A run's closed-loop verdict: ``rec.verdict`` (``ehbench.store.RunRecord.verdict``);
+    for a record without one, what the store gives files written before verdicts existed:
+    'unstable' or 'error' from the status, else 'n/a'. The report's only access to it."""
+    verdict = getattr(rec, "verdict", "")
+    if verdict:
+        return str(verdict)
+    cls = store.status_class(rec.status)
+    return cls if cls != "ok" else "n/a"
+
+
+def verdict_counts(records: Sequence[Any]) -> dict[str, int]:
+    """Runs per verdict, each run counted once; `VERDICT_ORDER` first, no zero counts."""
+    seen = {r.run_id: verdict_of(r) for r in records}
+    counts: dict[str, int] = {}
+    for v in sorted(seen.values(), key=lambda v: (VERDICT_ORDER + (v,)).index(v)):
+        counts[v] = counts.get(v, 0) + 1
+    return counts
+
+
+def reference_label(case: Mapping[str, Any]) -> str:
+    """The stored reference's level and time constant, e.g. 'F1 = 5 kN, T = 0.03 s'
+    (its step sizes when it has no F1, '' when it has neither)."""
+    ref = case.get("reference", {})
+    parts = []
+    if isinstance(ref.get("F1"), (int, float)):
+        parts.append(f"F1 = {ref['F1'] / 1e3:g} kN")
+    else:
+        parts += [f"step {e.F_from / 1e3:g} -> {e.F_to / 1e3:g} kN" for e in reference_events(case)]
+    if isinstance(ref.get("T"), (int, float)):
+        parts.append(f"T = {ref['T']:g} s")
+    return ", ".join(parts)
+
+
+def set_name(suffix: str) -> str:
+    """What a claim set's suffix changes ('second reference' for '_alt' and '_alt@x'), ''."""
+    return SET_NAMES.get(suffix.partition(cl.VARIANT_SEP)[0], "")
+
+
+def set_heading(suffix: str, case: Mapping[str, Any] | None) -> str:
+    """What a claim set's suffix means, with its stored reference: 'second reference: F1 =
+    5 kN, T = 0.03 s' for '_alt' (also before a rig variant, '_alt@x'); '' for others."""
+    name = set_name(suffix)
+    label = reference_label(case) if name and case is not None else ""
+    return f"{name}: {label}" if label else name
 
 
 # --- labels and colours ---
@@ -110,7 +167,8 @@ class Reader:
     def trace(
         self, rec: RunRecord, label: str, colour: str, nominal: bool
     ) -> tuple[fg.Trace | None, str]:
-        """The run as a Trace (unstable runs with a note), or (None, why it is not drawn)."""
+        """The run as a Trace (its verdict, settled levels; unstable runs with a note), or
+        (None, why it is not drawn)."""
         tr, why = self.trajectory(rec)
         if tr is None:
             return None, f"{label}: {why}"
@@ -120,4 +178,24 @@ class Reader:
             t_stop = float(tr["t"][np.flatnonzero(ok)[-1]]) if ok.any() else math.nan
             note = fg.unstable_note(t_stop)
         channels = {k: v for k, v in tr.items() if k != "t"}
-        return fg.Trace(label, colour, tr["t"], channels, nominal, note), ""
+        settled = settled_levels(self.case(rec.run_id), rec.metrics)
+        return fg.Trace(
+            label, colour, tr["t"], channels, nominal, note, verdict_of(rec), settled
+        ), ""
+
+
+def settled_levels(case: Mapping[str, Any], metrics: Mapping[str, float]) -> tuple[float, ...]:
+    """A run's settled level [N] per window of `windows`: the step's target plus the stored
+    steady-state error (``steady_state_error_N``, ``_down`` for the removal); NaN for a
+    step the metrics do not score (only the first application and removal are)."""
+    out, seen = [], set()
+    for e in reference_events(case):
+        suffix = "" if e.label == "apply" else "_down"
+        err = (
+            metrics.get("steady_state_error_N" + suffix, math.nan)
+            if suffix not in seen
+            else math.nan
+        )
+        seen.add(suffix)
+        out.append(e.F_to + float(err))
+    return tuple(out)

@@ -5,6 +5,7 @@ trend. Each returns a :class:`Drawn` (its HTML item and files)."""
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,7 +17,8 @@ from ehbench.analysis import claims as cl
 from ehbench.analysis.case import reference_events
 from ehbench.report import figures as fg
 from ehbench.report import html
-from ehbench.report.cases import Reader, colours, value_label, windows
+from ehbench.report import metric_figures as mf
+from ehbench.report.cases import Reader, colours, value_label, verdict_of, windows
 from ehbench.store import RunRecord
 
 SENSITIVITY_GROUPS = (
@@ -90,22 +92,23 @@ def transient(
         for r in recs
         if r.status.startswith("unstable")
     ]
-    notes += _clip_notes(fig)
+    notes += clip_notes(fig)
     return save(fig, out_dir, spec.stem, spec.title, spec.caption, notes)
 
 
-def _clip_notes(fig: Any) -> list[str]:
-    """A note if a drawn line leaves its axes (the y limits cut an oscillating run)."""
-    for ax in fig.axes:
-        lo, hi = ax.get_ylim()
-        for line in ax.get_lines():
-            y = np.asarray(line.get_ydata(), dtype=float)
-            if y.size and (np.nanmax(y) > hi or np.nanmin(y) < lo):
-                return [
-                    "some lines leave the axes: the y limits follow the reference or the "
-                    "nominal run (see figures.axis_limits)"
-                ]
-    return []
+def plain(text: str) -> str:
+    """Legend text without matplotlib's math markup (``$k_o$`` -> ``k_o``) for the notes."""
+    return re.sub(r"\$([^$]*)\$", lambda m: re.sub(r"[\\{}]", "", m.group(1)), text)
+
+
+def clip_notes(fig: Any) -> list[str]:
+    """A note per run whose line leaves the axes of a transient figure: its legend text
+    (with its verdict when not ok) and the panels it leaves."""
+    return [
+        f"{plain(name)} leaves the axes ({', '.join(panels)}): the y limits follow the runs whose "
+        f"verdict is ok and the reference (figures.axis_limits)"
+        for name, panels in fg.lines_off_axes(fig).items()
+    ]
 
 
 # --- the sensitivity page ---
@@ -140,8 +143,9 @@ def _gap_note(group: str, row: str, direction: str, x: np.ndarray, vals: np.ndar
     return f"{group} {row} ({direction}): {why} at {where}"
 
 
-def sensitivity_curves(ev: cl.Evidence) -> tuple[list[fg.Curve], list[str]]:
-    """The sensitivity page's curves for beta_e, Cv and C_L, and notes on missing points."""
+def sensitivity_curves(ev: cl.Evidence) -> tuple[list[mf.Curve], list[str]]:
+    """The sensitivity page's curves for beta_e, Cv and C_L (with each point's verdict), and
+    notes on missing points and on the runs that are not ok."""
     curves, notes = [], []
     for group, key, sym in SENSITIVITY_GROUPS:
         recs = [r for r in ev.groups.get(group, ()) if key in r.params]
@@ -150,21 +154,30 @@ def sensitivity_curves(ev: cl.Evidence) -> tuple[list[fg.Curve], list[str]]:
         x = np.array([_mismatch_pct(ev, r, key) for r in recs])
         y: dict[tuple[str, str], np.ndarray] = {}
         for direction, suffix in (("apply", ""), ("remove", "_down")):
-            for row in fg.SENSITIVITY_ROWS:
+            for row in mf.SENSITIVITY_ROWS:
                 vals = np.array([_row_value(ev, r, row.key, suffix) for r in recs])
                 y[(row.key, direction)] = vals
                 note = _gap_note(group, row.key, direction, x, vals, recs)
                 if note is not None:
                     notes.append(note)
-        curves.append(fg.Curve(group, sym, x, y))
+        verdicts = tuple(verdict_of(r) for r in recs)
+        notes += [
+            f"{group} {xi:+.0f} %: verdict {v}; its points are crossed out and do not set "
+            f"the y limits"
+            for xi, v in zip(x, verdicts, strict=True)
+            if v not in fg.CLEAN_VERDICTS
+        ]
+        curves.append(mf.Curve(group, sym, x, y, verdicts))
     return curves, notes
 
 
-def sensitivity(ev: cl.Evidence, out_dir: Path, stem: str) -> Drawn:
-    """The sensitivity page of one claim set."""
+def sensitivity(ev: cl.Evidence, out_dir: Path, stem: str, heading: str = "") -> Drawn:
+    """The sensitivity page of one claim set (``heading``: what the set's groups change,
+    e.g. 'second reference: F1 = 5 kN, T = 0.03 s', added to the title)."""
     curves, notes = sensitivity_curves(ev)
     title = "Sensitivity - step metrics against the controller's model mismatch"
-    fig = fg.sensitivity_figure(title, curves)
+    title += f" ({heading})" if heading else ""
+    fig = mf.sensitivity_figure(title, curves)
     caption = (
         "Overshoot, rise time, settling time, steady-state error and peak current "
         "against the mismatch of beta_e, Cv and C_L in the controller (0 % = nominal), "
@@ -179,7 +192,7 @@ def sensitivity(ev: cl.Evidence, out_dir: Path, stem: str) -> Drawn:
 
 def step_response(
     reader: Reader, rec: RunRecord, label: str, colour: str
-) -> fg.StepResponse | None:
+) -> mf.StepResponse | None:
     """A run's normalised application and removal responses, or None without traces."""
     tr, _ = reader.trajectory(rec)
     if tr is None or rec.status != "ok":
@@ -191,11 +204,14 @@ def step_response(
         direction = "apply" if e.label == "apply" else "remove"
         tau[direction] = tr["t"][m] - e.t0
         y[direction] = (tr["F"][m] - e.F_from) / (e.F_to - e.F_from)
-    return fg.StepResponse(label, colour, tau, y)
+    return mf.StepResponse(label, colour, tau, y)
 
 
-def asymmetry(reader: Reader, ev: cl.Evidence, out_dir: Path, stem: str) -> Drawn | None:
-    """Claim C13's figure: application against removal, per-port and equal-port rig."""
+def asymmetry(
+    reader: Reader, ev: cl.Evidence, out_dir: Path, stem: str, heading: str = ""
+) -> Drawn | None:
+    """Claim C13's figure: application against removal, per-port and equal-port rig
+    (``heading`` as for `sensitivity`)."""
     try:
         per, eq = cl.ports_pair(ev)
     except cl.Missing:
@@ -208,7 +224,8 @@ def asymmetry(reader: Reader, ev: cl.Evidence, out_dir: Path, stem: str) -> Draw
     if not drawn:
         return None
     title = "Valve ports - application against removal of the step (claim C13)"
-    fig = fg.asymmetry_figure(title, drawn)
+    title += f" ({heading})" if heading else ""
+    fig = mf.asymmetry_figure(title, drawn)
     caption = (
         "The nominal NLC on the rig with the per-port valve coefficients of Table A.1 "
         "and with all four ports equal to their mean; the controller averages them."

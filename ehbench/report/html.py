@@ -11,7 +11,7 @@ import base64
 import html
 import json
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from ehbench.analysis.claims import ClaimResult, counts, is_variant, parse_set
@@ -46,7 +46,7 @@ tr.unstable td,tr.error td{background:#fff4e0}
 figure{margin:1em 0 2em}figure img{max-width:100%;border:1px solid #eee}
 figcaption{font-size:.9em;color:#444}pre{background:#f7f7f7;padding:.8em;overflow-x:auto;
 font-size:.85em}details{margin:.5em 0}code{font-size:.9em}
-.scroll{overflow-x:auto}
+.scroll{overflow-x:auto}ul.toc{columns:2;font-size:.92em}ul.toc ul{margin:0;font-size:.92em}
 table.matrix td{text-align:center;white-space:nowrap}table.matrix td:first-child{text-align:left}
 td.holds{background:#d9f2d9;color:#145214}td.fails{background:#f8d7d7;color:#7a1010}
 td.undecided{background:#eee;color:#555}td.holds a,td.fails a,td.undecided a{color:inherit}
@@ -66,6 +66,8 @@ class FigureItem:
     files: tuple[str, ...] = ()
     notes: tuple[str, ...] = ()
     claim_set: str = ""  #: suffix of the claim set it belongs to (variants are collapsed)
+    parent: str = ""  #: name of the figure it is a sub-entry of (e.g. its nominal-reference twin)
+    nav: str = ""  #: its text as a sub-entry of the navigation
 
 
 @dataclass(frozen=True)
@@ -82,6 +84,8 @@ class Page:
     tables: Sequence[Table]
     notes: Sequence[str] = ()
     elapsed_s: float = float("nan")
+    verdict_counts: Mapping[str, int] = field(default_factory=dict)
+    set_headings: Mapping[str, str] = field(default_factory=dict)  #: suffix -> its reference
 
 
 def esc(value: Any) -> str:
@@ -130,14 +134,18 @@ def _matrix(sets: Mapping[str, Sequence[ClaimResult]]) -> str:
     )
 
 
-def _claims(sets: Mapping[str, Sequence[ClaimResult]]) -> str:
+def _claims(
+    sets: Mapping[str, Sequence[ClaimResult]], headings: Mapping[str, str] | None = None
+) -> str:
     if not sets:
         return "<p>No claim groups (comparison, ko, beta_e, cv, cl, ports) in the file.</p>"
     parts = [_matrix(sets)] if has_variants(sets) else []
     for suffix, results in sets.items():
         c = counts(results)
+        heading = (headings or {}).get(suffix, "")
         title = (
-            f"{set_title(suffix)}: {c['holds']} of {len(results)} hold, "
+            f"{set_title(suffix)}{f' ({heading})' if heading else ''}: "
+            f"{c['holds']} of {len(results)} hold, "
             f"{c['does not hold']} do not hold, {c['undecided']} undecided"
         )
         head = "".join(f"<th>{esc(h)}</th>" for h in CLAIM_HEADER)
@@ -205,7 +213,7 @@ def _provenance(p: Mapping[str, Any], status_counts: Mapping[str, int]) -> str:
         ("host / platform", f"{p.get('host', '')} / {p.get('platform', '')}"),
         ("python", p.get("python", "")),
         ("runs listed / unique", f"{p.get('n_listed', '')} / {p.get('n_unique', '')}"),
-        ("runs by status", ", ".join(f"{k} {v}" for k, v in status_counts.items())),
+        ("runs by status", _counts(status_counts)),
         ("packages", ", ".join(f"{k} {v}" for k, v in (p.get("packages") or {}).items())),
     ]
     sessions = p.get("sessions") or []
@@ -231,26 +239,53 @@ def _provenance(p: Mapping[str, Any], status_counts: Mapping[str, int]) -> str:
     )
 
 
+def _counts(counts: Mapping[str, int]) -> str:
+    return ", ".join(f"{k} {v}" for k, v in counts.items())
+
+
+def nested(figures: Sequence[FigureItem]) -> list[tuple[FigureItem, list[FigureItem]]]:
+    """The figures outside the rig variants, each with its sub-entries (the figures whose
+    ``parent`` it is), in page order; a figure whose parent is absent stands on its own."""
+    plain = [f for f in figures if not is_variant(f.claim_set)]
+    names = {f.name for f in plain}
+    subs: dict[str, list[FigureItem]] = {}
+    for f in plain:
+        if f.parent in names and f.parent != f.name:
+            subs.setdefault(f.parent, []).append(f)
+    return [(f, subs.get(f.name, [])) for f in plain if f.parent not in names or f.parent == f.name]
+
+
+def _toc(figures: Sequence[FigureItem]) -> str:
+    """The navigation: each figure once, its second-reference twin as a sub-entry."""
+    entries = []
+    for f, subs in nested(figures):
+        sub = "".join(
+            f'<li><a href="#{esc(s.name)}">{esc(s.nav or s.title)}</a></li>' for s in subs
+        )
+        sub = f"<ul>{sub}</ul>" if sub else ""
+        entries.append(f'<li><a href="#{esc(f.name)}">{esc(f.title)}</a>{sub}</li>')
+    if any(is_variant(f.claim_set) for f in figures):
+        entries.append("<li>figures of each rig variant: collapsed below, per variant</li>")
+    return f'<ul class="toc">{"".join(entries)}</ul>'
+
+
 def render(page: Page) -> str:
     """The whole page as one HTML string."""
     sc = page.status_counts
+    verdicts = f"; verdicts: {_counts(page.verdict_counts)}" if page.verdict_counts else ""
     summary = (
         f'<p class="summary">Results file <code>{esc(page.source)}</code>: '
-        f"{sum(sc.values())} runs ({', '.join(f'{k} {v}' for k, v in sc.items())}); "
+        f"{sum(sc.values())} runs ({_counts(sc)}){esc(verdicts)}; "
         f"spec <b>{esc(page.provenance.get('spec_name', ''))}</b>. "
         f'<span class="muted">Report generated {esc(page.generated)}'
         f"{f' in {page.elapsed_s:.1f} s' if page.elapsed_s == page.elapsed_s else ''}; "
         f"read from the results file only, nothing simulated.</span></p>"
     )
-    toc = " | ".join(
-        f'<a href="#{esc(f.name)}">{esc(f.title.split(" - ")[0])}</a>'
-        for f in page.figures
-        if not is_variant(f.claim_set)
-    )
-    if any(is_variant(f.claim_set) for f in page.figures):
-        toc += (" | " if toc else "") + "figures of each rig variant: collapsed below, per variant"
+    toc = _toc(page.figures)
+    ordered = [g for f, subs in nested(page.figures) for g in (f, *subs)]
+    ordered += [f for f in page.figures if is_variant(f.claim_set)]
     figures = _collapsed(
-        [(f.claim_set if is_variant(f.claim_set) else "", _figure(f)) for f in page.figures],
+        [(f.claim_set if is_variant(f.claim_set) else "", _figure(f)) for f in ordered],
         "Figures",
     )
     tables = _collapsed(
@@ -274,9 +309,9 @@ def render(page: Page) -> str:
 <p class="muted">Each claim of docs/claims.md computed from the stored metrics; thresholds as
 written there. Step metrics are of the application of the step unless the claim says
 removal.</p>
-{_claims(page.claim_sets)}
+{_claims(page.claim_sets, page.set_headings)}
 <h2 id="figures">Figures</h2>
-<p>{toc}</p>
+{toc}
 {figures}
 <h2 id="metrics">Metrics</h2>
 <p class="muted">Application of the step, then its removal (down); e_ss in % of the step,
