@@ -1,8 +1,9 @@
 """The report of a results file: the paper's figures, metric tables and the claims table.
 
 ``build_report(results, out_dir)`` (:mod:`ehbench.report.build`) reads the HDF5 file only
-and never simulates. The parts are pure: :mod:`~ehbench.report.figures` (data -> matplotlib
-Figure), :mod:`~ehbench.report.tables` (rows of strings, Markdown), :mod:`~ehbench.analysis.claims`
+and never simulates. The parts are pure: :mod:`~ehbench.report.figures` and
+:mod:`~ehbench.report.metric_figures` (data -> matplotlib Figure),
+:mod:`~ehbench.report.tables` (rows of strings, Markdown), :mod:`~ehbench.analysis.claims`
 (docs/claims.md as functions of the stored metrics), :mod:`~ehbench.report.html` (the page).
 Around them: :mod:`~ehbench.report.cases` (stored cases: windows, labels, the reader),
 :mod:`~ehbench.report.drawing` (drawing and saving each figure) and
