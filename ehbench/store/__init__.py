@@ -5,8 +5,9 @@ Modules, one job each: :mod:`~ehbench.store.layout` (format, names, paths, error
 (trace compression in the worker), :mod:`~ehbench.store.journal`, :mod:`~ehbench.store.lock`,
 :mod:`~ehbench.store.atomic` (the one "edit a copy, fsync, rename" rule),
 :mod:`~ehbench.store.write` (:class:`Writer`, :func:`commit`), :mod:`~ehbench.store.read`,
-:mod:`~ehbench.store.tables` (metrics as JSON, CSV, Markdown) and
-:mod:`~ehbench.store.analysis_io` (the ``/analysis`` groups).
+:mod:`~ehbench.store.tables` (metrics as JSON, CSV, Markdown),
+:mod:`~ehbench.store.analysis_io` (the ``/analysis`` groups) and :mod:`~ehbench.store.onset_io`
+(the ``/onset`` group).
 
 Crash safety: the results file is only ever *replaced*, never modified: a commit writes a
 complete new file next to it and renames it into place (``os.replace``, atomic). Runs that
@@ -40,6 +41,7 @@ from ehbench.store.layout import (
     ResultsError,
 )
 from ehbench.store.lock import lock, lock_holder
+from ehbench.store.onset_io import OnsetResult, read_onset, write_onset
 from ehbench.store.pack import pack_trace
 from ehbench.store.read import (
     inspect_output,
@@ -89,6 +91,7 @@ __all__ = [
     "Listing",
     "LockedError",
     "MetricGroup",
+    "OnsetResult",
     "PackedTrace",
     "ResultsError",
     "RunRecord",
@@ -115,6 +118,7 @@ __all__ = [
     "put_in_place",
     "read_analyses",
     "read_case",
+    "read_onset",
     "read_run",
     "read_table",
     "read_trajectory",
@@ -125,4 +129,5 @@ __all__ = [
     "studies",
     "verdict_counts",
     "write_analyses",
+    "write_onset",
 ]
