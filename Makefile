@@ -23,12 +23,13 @@ bench: $(VENV_STAMP)
 
 report: $(VENV_STAMP)
 	.venv/bin/ehbench run $(SPEC) -o $(RESULTS)
+	.venv/bin/ehbench onset $(SPEC) -o $(RESULTS)
 	.venv/bin/ehbench report $(RESULTS) -o reports/robustness/
 
 # The nightly regression (docs/regression.md): the robustness study afresh, regressed against
 # its committed baseline; the history line and the trend figure are written even when the
-# regression fails. Exit status: the first failure of run, regress (1 regression, 2 error),
-# report.
+# regression fails; the onset gain (docs/onset.md) is searched afresh into the nightly file.
+# Exit status: the first failure of run, onset, regress (1 regression, 2 error), report.
 NIGHTLY_RESULTS ?= results/nightly.h5
 NIGHTLY_REPORT ?= reports/nightly
 NIGHTLY_BASELINE ?= baselines/robustness.json
@@ -36,6 +37,8 @@ HISTORY ?= results/history.jsonl
 nightly: $(VENV_STAMP)
 	@mkdir -p $(NIGHTLY_REPORT); rc=0; \
 	.venv/bin/ehbench run experiments/robustness.yaml -o $(NIGHTLY_RESULTS) --force || rc=$$?; \
+	.venv/bin/ehbench onset experiments/robustness.yaml -o $(NIGHTLY_RESULTS) --force \
+	  || { r=$$?; [ $$rc -ne 0 ] || rc=$$r; }; \
 	.venv/bin/ehbench regress $(NIGHTLY_RESULTS) --baseline $(NIGHTLY_BASELINE) --md \
 	  --history $(HISTORY) --trend $(NIGHTLY_REPORT)/trend.png > $(NIGHTLY_REPORT)/regression.md \
 	  || { r=$$?; [ $$rc -ne 0 ] || rc=$$r; }; \

@@ -327,6 +327,87 @@ def report(
                f"{'; ' + verdicts if verdicts else ''}")  # fmt: skip
 
 
+@app.command()
+def onset(
+    spec: Annotated[Path, typer.Argument(help="Study spec (YAML) with a ko group (ko_alt too).")],
+    out: Annotated[
+        Path | None,
+        typer.Option("-o", "--out", help="Store the results in /onset of this results file."),
+    ] = None,  # fmt: skip
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON, by set suffix.")] = False,
+    force: Annotated[bool, typer.Option("--force", help="Search again, even if stored.")] = False,
+    set_: SetOpt = None,
+) -> None:
+    """The onset gain k_onset of the NLC for each claim set: the smallest k_o that overshoots
+    by more than 2 % or oscillates or is not ok, bisected to 1 % (docs/onset.md)."""
+    import time
+
+    from ehbench.store import ResultsError, inspect_output, lock, read_onset, write_onset
+    from ehbench.study.spec import load_spec
+
+    loaded = load_spec(spec, set_ or [])
+    templates = _onset_templates(loaded)
+    t0 = time.perf_counter()
+    if out is None:
+        results, reused = _onset_results(templates, {})
+    else:
+        info = inspect_output(out)
+        if info is None:
+            raise ResultsError(f"{out}: no such results file (run the study first: "
+                               f"ehbench run {spec} -o {out})")  # fmt: skip
+        if info["spec_name"] != loaded.name:
+            raise ResultsError(f"{out}: made from spec {info['spec_name']!r}, not {loaded.name!r}")
+        with lock(out):
+            results, reused = _onset_results(templates, {} if force else read_onset(out))
+            write_onset(out, results)
+    if as_json:
+        typer.echo(json.dumps({k: r.to_json() for k, r in results.items()}, indent=2))
+        return
+    for suffix, r in results.items():
+        typer.echo("\n".join(r.lines()))
+        if suffix in reused:
+            typer.echo("  (stored result reused: same template and criterion; --force to redo)")
+    where = f"; written to {out}:/onset" if out is not None else ""
+    typer.echo(f"onset: {time.perf_counter() - t0:.1f} s{where}")
+
+
+def _onset_templates(loaded: Any) -> dict[str, tuple[str, Any]]:
+    """Claim-set suffix -> (ko group name, template Case) of a spec; OnsetError if none."""
+    from ehbench.analysis.claims import SET_SUFFIXES
+    from ehbench.study.groups import expand
+    from ehbench.tune.onset import OnsetError, template_of
+
+    cases = expand(loaded)
+    templates = {}
+    for suffix in SET_SUFFIXES:
+        members = [c.case for c in cases if c.study == f"ko{suffix}"]
+        if members:
+            templates[suffix] = (f"ko{suffix}", template_of(members, f"ko{suffix}"))
+    if not templates:
+        groups = " or ".join(f"'ko{s}'" for s in SET_SUFFIXES)
+        raise OnsetError(f"spec {loaded.name!r}: no group {groups} (varying controller.k_o)")
+    return templates
+
+
+def _onset_results(templates: dict, stored: dict) -> tuple[dict, set[str]]:
+    """The onset result of each template (a stored one reused if its template run id and
+    criterion match), and the suffixes reused."""
+    from ehbench.store import OnsetResult
+    from ehbench.tune.onset import CRITERION, K_START, find_onset, with_gain
+
+    results, reused = {}, set()
+    for suffix, (group, template) in templates.items():
+        old = stored.get(suffix)
+        run_id = with_gain(template, K_START).run_id()
+        if old is not None and old.template_run_id == run_id and old.criterion == CRITERION:
+            results[suffix] = old
+            reused.add(suffix)
+            continue
+        fields = find_onset(template).fields()
+        results[suffix] = OnsetResult(**fields, suffix=suffix, group=group)  # type: ignore[arg-type]
+    return results, reused
+
+
 # --- regression: regress, baseline update (ehbench.analysis.regress, .history) ---
 
 BaselineOpt = Annotated[Path, typer.Option("--baseline", help="Baseline file (JSON), e.g. "
