@@ -347,7 +347,7 @@ def onset(
 
     loaded = load_spec(spec, set_ or [])
     templates = _onset_templates(loaded)
-    t0 = time.perf_counter()
+    t0, written = time.perf_counter(), False
     if out is None:
         results, reused = _onset_results(templates, {})
     else:
@@ -358,8 +358,11 @@ def onset(
         if info["spec_name"] != loaded.name:
             raise ResultsError(f"{out}: made from spec {info['spec_name']!r}, not {loaded.name!r}")
         with lock(out):
-            results, reused = _onset_results(templates, {} if force else read_onset(out))
-            write_onset(out, results)
+            stored = {} if force else read_onset(out)
+            results, reused = _onset_results(templates, stored)
+            written = reused != set(results) or set(stored) != set(results)
+            if written:  # all reused and nothing else stored: the file stays as it is
+                write_onset(out, results)
     if as_json:
         typer.echo(json.dumps({k: r.to_json() for k, r in results.items()}, indent=2))
         return
@@ -367,7 +370,7 @@ def onset(
         typer.echo("\n".join(r.lines()))
         if suffix in reused:
             typer.echo("  (stored result reused: same template and criterion; --force to redo)")
-    where = f"; written to {out}:/onset" if out is not None else ""
+    where = "" if out is None else f"; {'written to' if written else 'unchanged:'} {out}:/onset"
     typer.echo(f"onset: {time.perf_counter() - t0:.1f} s{where}")
 
 

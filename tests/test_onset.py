@@ -232,6 +232,7 @@ def test_cli_onset_stores_reuses_and_forces(tmp_path, monkeypatch):
     monkeypatch.setattr(onset, "find_onset", no_search)
     again = _invoke("onset", spec, "-o", out)
     assert again.exit_code == 0 and "stored result reused" in again.output
+    assert f"unchanged: {out}:/onset" in again.output  # nothing new: the file is not rewritten
     assert isinstance(_invoke("onset", spec, "-o", out, "--force").exception, AssertionError)
 
 
