@@ -6,7 +6,9 @@
 # The groups ending in _alt repeat the claim groups on a second reference (5 kN step,
 # T = 0.03 s), so the report can say whether the conclusions sit on a knife edge
 # (issue 8); integrator_check reruns the nominal case with the scipy reference integrator,
-# which gives claim C13 its measured integration tolerance.
+# which gives claim C13 its measured integration tolerance; pid_ki (and pid_ki_alt) is the
+# tuned PID of comparison with its integral gain x 0.25, all else equal, for claim C14
+# (a zip over controller.kind cannot hold it: the NLC and LSFI have no Ki).
 name: robustness
 description: NLC against PID and LSFI, k_o tuning, and robustness to the controller's beta_e, Cv and CL
 rig:
@@ -72,6 +74,11 @@ groups:
     description: the nominal case with the reference integrator
     vary:
       sim.integrator: [rk4, reference]
+  pid_ki:                # claim C14 (Fig 4, text): the tuned PID of comparison, Ki x 0.25
+    description: the tuned PID with its integral gain x 0.25, all else equal
+    set: {controller.kind: pid}
+    vary:
+      controller.Ki: {scale: [0.25]}
 
   # --- the same claims on a second reference: 5 kN, T = 0.03 s --------------------------
   comparison_alt:
@@ -109,3 +116,7 @@ groups:
     set: *alt
     vary:
       sim.integrator: [rk4, reference]
+  pid_ki_alt:
+    set: {<<: *alt, controller.kind: pid}
+    vary:
+      controller.Ki: {scale: [0.25]}
