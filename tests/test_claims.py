@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -18,8 +19,15 @@ from ehbench.store import RunRecord
 STEP = 3000.0  # [N]
 TABLE_A1_PORTS = (2.80e-6, 2.73e-6, 2.77e-6, 2.70e-6)
 EQUAL_PORTS = (2.75e-6,) * 4
+REF_RISE = 0.0439  # the reference's own 10-90 % rise at T = 0.02 s [s]
 NOMINAL = {
     "overshoot_pct": 0.5,
+    "lag_s": 0.002,
+    "lag_s_down": 0.002,
+    "ref_rise_time_s": REF_RISE,
+    "max_error_N": 80.0,
+    "oscillates": 0.0,
+    "band_exits": 0.0,
     "rise_time_s": 0.040,
     "settling_time_s": 0.030,
     "steady_state_error_N": 3.0,
@@ -42,15 +50,20 @@ def rec(
     params: dict | None = None,
     given: dict | None = None,
     status: str = "ok",
+    verdict: str | None = None,
     **metrics: float,
 ) -> RunRecord:
-    """A record with the nominal metrics, overridden by ``metrics``; NaN for the rest."""
+    """A record with the nominal metrics, overridden by ``metrics``; NaN for the rest; its
+    verdict 'ok' for an ok run (else 'unstable' or 'error') unless given."""
     m = dict.fromkeys(ALL_METRIC_KEYS, math.nan)
     if status == "ok":
         m.update(NOMINAL)
     m.update(metrics)
+    if verdict is None:
+        verdict = "ok" if status == "ok" else status.split(":")[0]
+    label = f"{study}: {run_id}"
     return RunRecord(
-        run_id, study, 0, f"{study}: {run_id}", controller, params or {}, given or {}, status, "", m
+        run_id, study, 0, label, controller, params or {}, given or {}, status, "", m, verdict
     )
 
 
@@ -102,7 +115,7 @@ GOOD_PID = {
 }
 GOOD_LSFI = {
     "overshoot_pct": 0.0,
-    "rise_time_s": 0.051,
+    "lag_s": 0.0140,  # > 2 ms + 0.25 x 43.9 ms = 12.975 ms
     "settling_time_s": 0.040,
     "max_travel_mm": 2.01,
     "peak_current_mA": 15.0,
@@ -113,13 +126,24 @@ GOOD_LSFI = {
 
 
 def test_c1_holds_fails_and_undecided():
-    assert verdict("C1", evidence(*comparison())).holds is True
+    res = verdict("C1", evidence(*comparison()))
+    assert res.holds is True and "FAILS" not in res.detail
     bad = verdict("C1", evidence(*comparison(nlc={"overshoot_pct": 2.5})))
     assert bad.holds is False and bad.numbers["nlc_overshoot_pct"] == 2.5
     assert verdict("C1", evidence(rec("cv", "x"))).holds is None
     # the nominal falls back to ko at 750 when there is no comparison
     ko = rec("ko", "k750", params={cl.KO_KEY: 750.0}, overshoot_pct=3.0)
     assert verdict("C1", evidence(ko)).holds is False
+
+
+def test_c1_needs_the_verdict_ok():
+    cycling = rec("comparison", "nlc", "nlc", {"controller.kind": "nlc"}, verdict="limit_cycle")
+    res = verdict("C1", evidence(cycling))
+    assert res.holds is False and "'limit_cycle' is 'ok' [FAILS]" in res.detail
+    assert "<= 2.0 % [ok]" in res.detail  # the overshoot sub-test prints its own verdict
+    old = rec("comparison", "nlc", "nlc", {"controller.kind": "nlc"}, verdict="n/a")
+    res = verdict("C1", evidence(old))
+    assert res.holds is None and "verdict" in res.detail
 
 
 def test_c1_unstable_nominal_is_undecided():
@@ -150,15 +174,22 @@ def test_c3():
 
 
 def test_c4():
-    assert verdict("C4", evidence(*comparison(lsfi=GOOD_LSFI))).holds is True
-    fast = {**GOOD_LSFI, "rise_time_s": 0.049}  # < 1.25 x 0.040
-    assert verdict("C4", evidence(*comparison(lsfi=fast))).holds is False
+    res = verdict("C4", evidence(*comparison(lsfi=GOOD_LSFI)))
+    assert res.holds is True and res.numbers["ref_rise_s"] == REF_RISE
+    quick = {**GOOD_LSFI, "lag_s": 0.0125}  # < 2 ms + 10.975 ms
+    res = verdict("C4", evidence(*comparison(lsfi=quick)))
+    assert res.holds is False and "[FAILS]" in res.detail.split(";")[0]
     far = {**GOOD_LSFI, "max_travel_mm": 2.03}  # > 1.01 x 2.0
     assert verdict("C4", evidence(*comparison(lsfi=far))).holds is False
+    early = {**GOOD_LSFI, "settling_time_s": 0.037}  # < 1.25 x 30 ms
+    assert verdict("C4", evidence(*comparison(lsfi=early))).holds is False
     # an LSFI that never settles is slower than any settling time
     never = {**GOOD_LSFI, "settling_time_s": math.nan}
     res = verdict("C4", evidence(*comparison(lsfi=never)))
     assert res.holds is True and res.numbers["lsfi_settling_s"] == math.inf
+    # the margin is 25 % of the nominal run's stored reference rise, not a constant
+    slow_ref = comparison(nlc={"ref_rise_time_s": 0.060}, lsfi=GOOD_LSFI)  # margin 15 ms
+    assert verdict("C4", evidence(*slow_ref)).holds is False
 
 
 def test_c5():
@@ -180,35 +211,71 @@ def ko_sweep(values: dict[float, dict]) -> list[RunRecord]:
 
 
 GOOD_KO = {
-    250: {"rise_time_s": 0.060, "peak_current_mA": 12.0},
-    500: {"rise_time_s": 0.050, "peak_current_mA": 16.0},
-    750: {"rise_time_s": 0.040, "peak_current_mA": 20.0},
-    1000: {"rise_time_s": 0.041, "peak_current_mA": 19.5},  # within the 5 % allowance
-    1500: {"rise_time_s": 0.035, "peak_current_mA": 26.0, "overshoot_pct": 6.0},
+    250: {"lag_s": 0.0030, "peak_current_mA": 12.0},
+    500: {"lag_s": 0.0025, "peak_current_mA": 16.0},
+    750: {"lag_s": 0.0020, "peak_current_mA": 20.0},
+    1000: {"lag_s": 0.0021, "peak_current_mA": 19.5},  # +0.1 ms = 5 % of 2 ms, -2.5 %
+    1500: {"lag_s": 0.0015, "peak_current_mA": 26.0, "overshoot_pct": 6.0},
 }
 
 
 def test_c6():
-    assert verdict("C6", evidence(*ko_sweep(GOOD_KO))).holds is True
-    rising = {**GOOD_KO, 1000: {"rise_time_s": 0.0425, "peak_current_mA": 21.0}}  # +6.25 %
-    assert verdict("C6", evidence(*ko_sweep(rising))).holds is False
-    flat = {k: {**v, "rise_time_s": 0.040} for k, v in GOOD_KO.items()}  # rise(250) < 1.1 x
-    assert verdict("C6", evidence(*ko_sweep(flat))).holds is False
-    falling_current = {**GOOD_KO, 1500: {"rise_time_s": 0.035, "peak_current_mA": 18.0}}
+    res = verdict("C6", evidence(*ko_sweep(GOOD_KO)))
+    assert res.holds is True and "FAILS" not in res.detail
+    falling_current = {**GOOD_KO, 1500: {"lag_s": 0.0015, "peak_current_mA": 18.0}}
     assert verdict("C6", evidence(*ko_sweep(falling_current))).holds is False
+    small_drop = {**GOOD_KO, 250: {"lag_s": 0.0024, "peak_current_mA": 12.0}}  # 0.9 ms
+    res = verdict("C6", evidence(*ko_sweep(small_drop)))
+    assert res.holds is False and "= 0.90 ms >= 1.00 ms [FAILS]" in res.detail
     missing = {k: v for k, v in GOOD_KO.items() if k != 250}
     res = verdict("C6", evidence(*ko_sweep(missing)))
     assert res.holds is None and "250" in res.detail
 
 
+def test_c6_lag_allowance_between_neighbours():
+    base = {k: {**v} for k, v in GOOD_KO.items()}
+    base[750]["lag_s"], base[1000]["lag_s"] = 0.00040, 0.00044  # +0.04 ms < 0.05 ms floor
+    base[1500]["lag_s"] = 0.0002
+    res = verdict("C6", evidence(*ko_sweep(base)))
+    assert res.holds is True, res.detail
+    base[1000]["lag_s"] = 0.00046  # +0.06 ms: above 0.05 ms and 5 %
+    res = verdict("C6", evidence(*ko_sweep(base)))
+    assert res.holds is False and "[FAILS: 750->1000 +0.06 ms]" in res.detail
+
+
+def test_c6_a_rising_lag_series_prints_fails_for_non_increasing():
+    """A lag that rises by more than the allowance (5 % or 0.05 ms) between neighbours
+    prints [FAILS] next to 'non-increasing', naming the steps; nothing there reads [ok]."""
+    lags = (0.0300, 0.0320, 0.0340, 0.0360, 0.0385)  # +6.7 %, +6.2 %, +5.9 %, +6.9 %
+    rising = {k: {**GOOD_KO[k], "lag_s": v} for k, v in zip(GOOD_KO, lags, strict=True)}
+    res = verdict("C6", evidence(*ko_sweep(rising)))
+    assert res.holds is False
+    part = next(p for p in res.detail.split("; ") if "non-increasing" in p)
+    assert "30.00 32.00 34.00 36.00 38.50" in part and "[ok" not in part
+    assert "[FAILS: 250->500 +2.00 ms, 500->750 +2.00 ms, 750->1000 +2.00 ms" in part
+
+
+def test_c6_the_issues_rising_series_fails_and_says_why():
+    """The issue's series (36.10 ... 42.02, each step below 5 %) passes the neighbour test
+    as the claim words it, and the line says so: the steps against the trend are named as
+    admitted by the allowance; the claim fails on lag(250) - lag(1500) >= 1 ms."""
+    lags = (0.03610, 0.03784, 0.03973, 0.04092, 0.04202)
+    rising = {k: {**GOOD_KO[k], "lag_s": v} for k, v in zip(GOOD_KO, lags, strict=True)}
+    res = verdict("C6", evidence(*ko_sweep(rising)))
+    assert res.holds is False
+    part = next(p for p in res.detail.split("; ") if "non-increasing" in p)
+    assert "[ok, within the allowance: 250->500 +1.74 ms, 500->750 +1.89 ms" in part
+    assert "lag(250) - lag(1500) = -5.92 ms >= 1.00 ms [FAILS]" in res.detail
+
+
 def test_c7():
     assert verdict("C7", evidence(*ko_sweep(GOOD_KO))).holds is True
-    ringing = {**GOOD_KO, 1500: {"overshoot_pct": 3.0, "oscillation_count": 3.0}}
+    ringing = {**GOOD_KO, 1500: {"overshoot_pct": 3.0, "oscillates": 1.0, "band_exits": 4.0}}
     assert verdict("C7", evidence(*ko_sweep(ringing))).holds is True
-    calm = {**GOOD_KO, 1500: {"overshoot_pct": 3.0, "oscillation_count": 2.0}}
+    calm = {**GOOD_KO, 1500: {"overshoot_pct": 3.0, "oscillates": 0.0, "band_exits": 2.0}}
     assert verdict("C7", evidence(*ko_sweep(calm))).holds is False
     # the lowest k_o >= 1500 decides, not a larger one
-    with_2000 = {**calm, 2000: {"overshoot_pct": 20.0, "oscillation_count": 9.0}}
+    with_2000 = {**calm, 2000: {"overshoot_pct": 20.0, "oscillates": 1.0, "band_exits": 9.0}}
     res = verdict("C7", evidence(*ko_sweep(with_2000)))
     assert res.holds is False and "overshoot_pct@1500" in res.numbers
     nominal_overshoots = {**GOOD_KO, 750: {"overshoot_pct": 2.5}}
@@ -218,6 +285,30 @@ def test_c7():
     ]
     assert verdict("C7", evidence(*unstable)).holds is None
     assert verdict("C7", evidence(*ko_sweep({750: {}, 1000: {}}))).holds is None
+
+
+def test_c7_or_names_its_branch():
+    """The issue's example: 'overshoot 1.21 % > 5.0 % ... [ok]' printed the verdict of the
+    other branch next to the overshoot. Each branch prints its own, and which one held."""
+    ringing = {**GOOD_KO, 1500: {"overshoot_pct": 1.21, "oscillates": 1.0, "band_exits": 87.0}}
+    res = verdict("C7", evidence(*ko_sweep(ringing)))
+    assert res.holds is True
+    assert "overshoot 1.21 % > 5 % [FAILS]" in res.detail
+    assert "oscillates = 1) [ok]: the oscillates branch holds [ok]" in res.detail
+    res = verdict("C7", evidence(*ko_sweep(GOOD_KO)))  # 6 % overshoot, no oscillation
+    assert "overshoot 6.00 % > 5 % [ok]" in res.detail
+    assert "the overshoot branch holds" in res.detail
+    both = {**GOOD_KO, 1500: {"overshoot_pct": 9.0, "oscillates": 1.0, "band_exits": 5.0}}
+    assert "both branches hold" in verdict("C7", evidence(*ko_sweep(both))).detail
+    calm = {**GOOD_KO, 1500: {"overshoot_pct": 3.0}}
+    assert "neither branch holds [FAILS]" in verdict("C7", evidence(*ko_sweep(calm))).detail
+
+
+def test_c7_prints_a_run_verdict_that_is_not_ok():
+    cyc = ko_sweep(GOOD_KO)[:-1] + [
+        rec("ko", "k1500", params={cl.KO_KEY: 1500.0}, verdict="limit_cycle", overshoot_pct=6.0)
+    ]
+    assert "at 1500 (run verdict: limit_cycle)" in verdict("C7", evidence(*cyc)).detail
 
 
 # --- C8..C11: beta_e and Cv ---
@@ -236,11 +327,11 @@ def cv(f: float, **m: float) -> RunRecord:
 
 
 GOOD_BETA = {
-    0.75: {"overshoot_pct": 3.0, "rise_time_s": 0.035, "peak_current_mA": 31.0},
-    0.84: {"overshoot_pct": 1.0},
+    0.75: {"overshoot_pct": 3.0, "lag_s": 0.001, "peak_current_mA": 31.0},
+    0.84: {"overshoot_pct": 1.0, "max_error_N": 100.0},
     1.0: {},
-    1.25: {"rise_time_s": 0.042, "overshoot_pct": 1.2},
-    1.5: {"rise_time_s": 0.045},
+    1.25: {"lag_s": 0.006, "overshoot_pct": 1.2},  # 4 ms from nominal <= 4.39 ms
+    1.5: {"lag_s": 0.007},
 }
 
 
@@ -253,8 +344,11 @@ def test_c8():
     weak = {**GOOD_BETA, 0.75: {**GOOD_BETA[0.75], "peak_current_mA": 29.0}}  # < 1.5 x 20
     res = verdict("C8", evidence(*beta_grid(weak)))
     assert res.holds is False and res.numbers["nominal_peak_current_mA"] == 20.0
-    slow = {**GOOD_BETA, 0.75: {**GOOD_BETA[0.75], "rise_time_s": 0.041}}
-    assert verdict("C8", evidence(*beta_grid(slow))).holds is False
+    slow = {**GOOD_BETA, 0.75: {**GOOD_BETA[0.75], "lag_s": 0.002}}  # not below nominal
+    res = verdict("C8", evidence(*beta_grid(slow)))
+    assert res.holds is False and "lag 2.00 ms < nominal 2.00 ms [FAILS]" in res.detail
+    gentle = {**GOOD_BETA, 0.75: {**GOOD_BETA[0.75], "overshoot_pct": 2.0}}
+    assert verdict("C8", evidence(*beta_grid(gentle))).holds is False
     assert verdict("C8", evidence(*beta_grid({1.0: {}, 1.25: {}}))).holds is None
 
 
@@ -271,21 +365,35 @@ def test_c8_factor_from_absolute_values():
 
 
 def test_c9():
-    assert verdict("C9", evidence(*beta_grid(GOOD_BETA))).holds is True
-    far = {**GOOD_BETA, 1.25: {"rise_time_s": 0.0445, "overshoot_pct": 1.2}}  # 11 %
+    res = verdict("C9", evidence(*beta_grid(GOOD_BETA)))
+    assert res.holds is True and "(10 % of the reference's rise 43.90 ms)" in res.detail
+    far = {**GOOD_BETA, 1.25: {"lag_s": 0.0065, "overshoot_pct": 1.2}}  # 4.5 ms > 4.39 ms
     assert verdict("C9", evidence(*beta_grid(far))).holds is False
-    peaky = {**GOOD_BETA, 1.25: {"rise_time_s": 0.042, "overshoot_pct": 1.6}}  # > 0.5 + 1
+    ahead = {**GOOD_BETA, 1.25: {"lag_s": -0.0025, "overshoot_pct": 1.2}}  # 4.5 ms ahead
+    assert verdict("C9", evidence(*beta_grid(ahead))).holds is False
+    peaky = {**GOOD_BETA, 1.25: {"lag_s": 0.006, "overshoot_pct": 1.6}}  # > 0.5 + 1
     assert verdict("C9", evidence(*beta_grid(peaky))).holds is False
-    quick = {**GOOD_BETA, 1.5: {"rise_time_s": 0.039}}
+    quick = {**GOOD_BETA, 1.5: {"lag_s": 0.0019}}
     assert verdict("C9", evidence(*beta_grid(quick))).holds is False
     no_15 = {k: v for k, v in GOOD_BETA.items() if k != 1.5}
     assert verdict("C9", evidence(*beta_grid(no_15))).holds is None
 
 
+def test_c9_tolerance_from_the_stored_reference_rise():
+    """10 % of the nominal run's ref_rise_time_s: 4.5 ms is outside at 43.9 ms, inside at
+    a 50 ms reference rise (5 ms)."""
+    far = {**GOOD_BETA, 1.25: {"lag_s": 0.0065, "overshoot_pct": 1.2}}
+    recs = beta_grid(far)
+    assert verdict("C9", evidence(*recs)).holds is False
+    slow_ref = {**far, 1.0: {"ref_rise_time_s": 0.050}}
+    res = verdict("C9", evidence(*beta_grid(slow_ref)))
+    assert res.holds is True and res.numbers["ref_rise_s"] == 0.050
+
+
 GOOD_CV = {
-    0.84: {"overshoot_pct": 2.5},
+    0.84: {"overshoot_pct": 2.5, "max_error_N": 120.0},
     1.0: {},
-    1.25: {"rise_time_s": 0.045, "overshoot_pct": 0.9},
+    1.25: {"lag_s": 0.008, "overshoot_pct": 0.9},  # 6 ms from nominal <= 6.585 ms
 }
 
 
@@ -297,26 +405,26 @@ def test_c10():
     assert verdict("C10", evidence(*cv_grid(GOOD_CV))).holds is True
     gentle = {**GOOD_CV, 0.84: {"overshoot_pct": 1.5}}
     assert verdict("C10", evidence(*cv_grid(gentle))).holds is False
-    slow = {**GOOD_CV, 1.25: {"rise_time_s": 0.047, "overshoot_pct": 0.9}}  # 17.5 %
+    slow = {**GOOD_CV, 1.25: {"lag_s": 0.0087, "overshoot_pct": 0.9}}  # 6.7 ms > 6.585 ms
     assert verdict("C10", evidence(*cv_grid(slow))).holds is False
+    peaky = {**GOOD_CV, 1.25: {"lag_s": 0.008, "overshoot_pct": 1.6}}
+    assert verdict("C10", evidence(*cv_grid(peaky))).holds is False
     assert verdict("C10", evidence(*cv_grid({1.0: {}, 1.25: {}}))).holds is None
 
 
-def test_c11_measured_and_interpolated():
+def test_c11():
     ev = evidence(*cv_grid(GOOD_CV), *beta_grid(GOOD_BETA))
     res = verdict("C11", ev)
-    assert res.holds is True and res.numbers["beta_e_value"] == "measured"
-    touchy = {**GOOD_BETA, 0.84: {"overshoot_pct": 3.0}}
+    assert res.holds is True and res.numbers["Cvx0.84_max_error_N"] == 120.0
+    touchy = {**GOOD_BETA, 0.84: {"overshoot_pct": 3.0, "max_error_N": 100.0}}
     assert verdict("C11", evidence(*cv_grid(GOOD_CV), *beta_grid(touchy))).holds is False
-    # no 0.84 in the beta_e grid: 3.0 + (0.5 - 3.0) (0.84 - 0.75)/0.25 = 2.1
+    wild = {**GOOD_BETA, 0.84: {"overshoot_pct": 1.0, "max_error_N": 130.0}}
+    res = verdict("C11", evidence(*cv_grid(GOOD_CV), *beta_grid(wild)))
+    assert res.holds is False and "130.0 N [FAILS]" in res.detail
+    # the beta_e grid must include 0.84: no interpolation
     coarse = {k: v for k, v in GOOD_BETA.items() if k != 0.84}
     res = verdict("C11", evidence(*cv_grid(GOOD_CV), *beta_grid(coarse)))
-    assert res.holds is True and "interpolated" in res.detail
-    assert res.numbers["beta_ex0.84_overshoot_pct"] == pytest.approx(2.1)
-    low_cv = {**GOOD_CV, 0.84: {"overshoot_pct": 2.0}}
-    assert verdict("C11", evidence(*cv_grid(low_cv), *beta_grid(coarse))).holds is False
-    unbracketed = {k: v for k, v in GOOD_BETA.items() if k >= 1.0}
-    assert verdict("C11", evidence(*cv_grid(GOOD_CV), *beta_grid(unbracketed))).holds is None
+    assert res.holds is None and "beta_e x 0.84" in res.detail
 
 
 # --- C12: C_L ---
@@ -375,10 +483,15 @@ SYM = {"overshoot_pct": 0.50, "overshoot_pct_down": 0.49}  # 0.01 points
 def test_c13_with_default_tolerance():
     res = verdict("C13", evidence(*ports_group(ASYM, SYM)))
     assert res.holds is True and res.numbers["tol_overshoot_pts"] == cl.C13_OVERSHOOT_TOL
+    assert "the overshoot branch holds [ok]" in res.detail
     assert verdict("C13", evidence(*ports_group(SYM, SYM))).holds is False  # no asymmetry
     assert verdict("C13", evidence(*ports_group(ASYM, ASYM))).holds is False  # does not vanish
-    rise_asym = {"rise_time_s": 0.0400, "rise_time_s_down": 0.0402}  # 0.2 ms > 0.1 ms
-    assert verdict("C13", evidence(*ports_group(rise_asym, SYM))).holds is True
+    lag_asym = {"lag_s": 0.0020, "lag_s_down": 0.0022}  # 0.2 ms > 0.1 ms
+    res = verdict("C13", evidence(*ports_group(lag_asym, SYM)))
+    assert res.holds is True and "the lag branch holds" in res.detail
+    lag_stays = {**SYM, "lag_s": 0.0020, "lag_s_down": 0.0022}
+    res = verdict("C13", evidence(*ports_group(ASYM, lag_stays)))
+    assert res.holds is False and "0.200 ms <= tol [FAILS]" in res.detail
 
 
 def test_c13_ports_equal_group_and_nominal():
@@ -410,12 +523,93 @@ def test_c13_tolerance_from_an_integrator_check():
     same = rec("integrator_check", "ref", params={"sim.integrator": "reference"}, **ASYM)
     res = verdict("C13", evidence(per, eq, same, rk4))
     assert res.numbers["tol_overshoot_pts"] == cl.C13_OVERSHOOT_FLOOR
-    assert res.numbers["tol_rise_s"] == cl.C13_RISE_FLOOR
+    assert res.numbers["tol_lag_s"] == cl.C13_LAG_FLOOR
+    assert "floored at" in res.detail
     # a reference run found through the case info (the group sets it, does not vary it)
     via_case = rec("integrator_check", "ref2", overshoot_pct=0.9, overshoot_pct_down=0.2)
     nominal = rec("comparison", "nlc", "nlc", {"controller.kind": "nlc"}, **ASYM)
     ev = evidence(per, eq, via_case, nominal, integrators={"ref2": "reference"})
     assert verdict("C13", ev).numbers["tol_overshoot_pts"] == pytest.approx(0.4)
+
+
+# --- C14: the PID's integral gain ---
+
+TUNED_KI = 7.7e-4  # [A/(N s)]
+
+
+def low_ki(**m: float) -> RunRecord:
+    f = cl.C14_KI_FACTOR
+    return rec(
+        "pid_ki",
+        "pidki",
+        "pid",
+        {cl.KI_KEY: f * TUNED_KI},
+        {cl.KI_KEY: {"scale": f}},
+        **{"overshoot_pct": 1.0, "steady_state_error_N": 30.0, **m},
+    )
+
+
+def test_c14():
+    recs = [*comparison(pid=GOOD_PID), low_ki()]
+    res = verdict("C14", evidence(*recs))
+    assert res.holds is True and res.numbers["low_ki_ss_error_N"] == 30.0
+    peaky = verdict("C14", evidence(*comparison(pid=GOOD_PID), low_ki(overshoot_pct=4.5)))
+    assert peaky.holds is False and "overshoot 4.50 % < tuned PID 4.00 % [FAILS]" in peaky.detail
+    exact = verdict("C14", evidence(*comparison(pid=GOOD_PID), low_ki(steady_state_error_N=-15)))
+    assert exact.holds is False  # |-15| is not > |15|
+    assert verdict("C14", evidence(*comparison(pid=GOOD_PID))).holds is None  # no such run
+
+
+def test_c14_finds_the_run_by_its_factor_not_its_label():
+    tuned = rec("comparison", "pid", "pid", {"controller.kind": "pid"}, **GOOD_PID)
+    other = rec("pid_ki", "x", "pid", {cl.KI_KEY: 0.5 * TUNED_KI}, {cl.KI_KEY: {"scale": 0.5}})
+    res = verdict("C14", evidence(tuned, other))
+    assert res.holds is None and "Ki x 0.25" in res.detail
+    # without a stored scale: Ki / the tuned PID's Ki from its case values
+    plain = rec("pid_ki", "y", "pid", {cl.KI_KEY: 0.25 * TUNED_KI}, overshoot_pct=1.0,
+                steady_state_error_N=30.0)  # fmt: skip
+    ev = evidence(tuned, plain)
+    cases = dict(ev.cases)
+    cases["pid"] = CaseInfo(STEP, values={cl.KI_KEY: TUNED_KI, "controller.Kp": 2e-6})
+    cases["y"] = CaseInfo(STEP, values={cl.KI_KEY: 0.25 * TUNED_KI, "controller.Kp": 2e-6})
+    assert verdict("C14", Evidence(ev.groups, cases)).holds is True
+    # all else must be equal: a different Kp is not the run C14 speaks of
+    cases["y"] = CaseInfo(STEP, values={cl.KI_KEY: 0.25 * TUNED_KI, "controller.Kp": 3e-6})
+    res = verdict("C14", Evidence(ev.groups, cases))
+    assert res.holds is None and "controller.Kp" in res.detail
+
+
+# --- the onset gain: a result printed beside C7 and C8 ---
+
+
+@dataclass(frozen=True)
+class FakeOnset:
+    k_onset: float = 1234.0
+    k_lo: float = 1225.0
+    k_hi: float = 1237.0
+    criterion: str = "overshoot > 2 % or oscillates"
+    n_runs: int = 9
+
+
+def test_onset_attached_to_c7_and_c8_only_and_printed():
+    from ehbench.report import tables
+
+    ev = evidence(*ko_sweep(GOOD_KO), *beta_grid(GOOD_BETA))
+    plain = cl.evaluate_claims(ev)
+    with_onset = cl.evaluate_claims(ev, {"": FakeOnset(), "_alt": FakeOnset(k_onset=2.0)})
+    assert [r.holds for r in plain] == [r.holds for r in with_onset]  # not part of a verdict
+    assert {r.id for r in with_onset if r.onset is not None} == {"C7", "C8"}
+    assert all(r.onset.k_onset == 1234.0 for r in with_onset if r.onset is not None)
+    rows = {r[0]: r[4] for r in tables.claim_rows(with_onset)}
+    assert "k_onset = 1234 1/s (k_onset / 750 = 1.645" in rows["C7"]
+    assert "k_onset = 1234 1/s" in rows["C8"] and "k_onset" not in rows["C6"]
+    assert "exactly k_o = 1000 1/s with feed-forward 1/0.75" in rows["C8"]
+    assert "k_onset < 1000 1/s" in rows["C8"]
+    rows = {r[0]: r[4] for r in tables.claim_rows(plain)}
+    assert "k_onset =" not in rows["C7"] + rows["C8"]
+    assert "exactly k_o = 1000 1/s" in rows["C8"]  # the equivalence is stated regardless
+    other = cl.evaluate_claims(Evidence(ev.groups, ev.cases, "@x"), {"": FakeOnset()})
+    assert all(r.onset is None for r in other)  # another set's onset is not this one's
 
 
 # --- sets, counts and the text of CLAIMS.md ---
@@ -434,7 +628,7 @@ def test_sets_plain_and_alt():
     assert plain["C1"] is True and other["C1"] is False
     assert plain["C6"] is None  # no ko group
     c = cl.counts(cl.evaluate_claims(sets["_alt"]))
-    assert sum(c.values()) == len(cl.CLAIMS) == 13
+    assert sum(c.values()) == len(cl.CLAIMS) == 14
 
 
 def test_no_claim_groups_no_sets():
@@ -533,7 +727,7 @@ def test_calibration_matrix_rows_and_totals():
     assert by["@stiff"]["C1"] == "holds" and by["@soft"]["C1"] == "fails"
     assert by["@soft"]["C8"] == "undecided"
     n_stiff = cl.counts(results["@stiff"])["holds"]
-    assert by["@stiff"]["holds"] == f"{n_stiff} of 13"
+    assert by["@stiff"]["holds"] == f"{n_stiff} of 14"
     totals = dict(zip(header, tables.calibration_totals(results), strict=True))
     assert totals["C1"] == "2 of 3" and totals["C8"] == "0 of 3"
     md = tables.claims_markdown(results, "x.h5")

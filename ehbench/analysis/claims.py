@@ -1,21 +1,32 @@
-"""The paper's claims (``docs/claims.md``, C1..C13) as pure functions over stored metrics.
+"""The paper's claims (``docs/claims.md``, C1..C14, version 2) as pure functions over
+stored metrics.
 
 Each claim function takes an :class:`Evidence` (the records of one set of groups, by group
 name, with what the claims need from each run's case) and returns a :class:`ClaimResult`:
 ``holds`` is True or False when the numbers decide it, None when they cannot (a group, a
-grid value or a metric is missing, or the run is unstable); ``detail`` says which numbers
-against which thresholds. The thresholds are the constants below, exactly as in
+grid value or a metric is missing, or the run is unstable); ``detail`` prints, for every
+sub-test, its own numbers, the test in words and its own ``[ok]`` or ``[FAILS]`` (an
+"or" says which branch held). The thresholds are the constants below, exactly as in
 ``docs/claims.md``; they are never adjusted to the data.
 
-Conventions (``docs/report.md``):
+Conventions (``docs/claims.md``, ``docs/metrics.md``):
 
 - step metrics are those of the application of the step; ``_down`` keys are the removal;
+- "faster / slower" is the lag at 50 % of the step (``lag_s``), "overshoot" the transient
+  overshoot beyond the settled level (``overshoot_pct``), "oscillates" ``oscillates`` (the
+  force leaves the 2 % band around its settled level at least 3 times);
+- the reference's own 10-90 % rise, which scales the lag tolerances of C4, C9 and C10, is
+  the stored ``ref_rise_time_s`` of the set's nominal run (43.9 ms at T = 0.02 s);
 - the steady-state error is ``|steady_state_error_N|`` in % of the run's step size;
 - a settling time that is NaN in a run with status ``ok`` means the force did not settle
   in the window: it counts as +inf (slower than anything that settled);
 - mismatch factors come from the stored ``{"scale": f}`` of the spec, or else from the
   run's value divided by the nominal run's value (Table A.1 constants as a fallback);
 - grid values are matched to a relative tolerance of `MATCH_RTOL`.
+
+The onset gain (``ehbench onset``) is a result, not a claim: :func:`evaluate_claims` takes
+it optionally (any object with the attributes of :class:`Onset`) and attaches it to C7 and
+C8, whose table rows print it (``ehbench.report.tables``).
 """
 
 from __future__ import annotations
@@ -23,48 +34,52 @@ from __future__ import annotations
 import math
 import operator
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass, field, replace
+from typing import Any, Protocol
 
 from ehbench.analysis.case import apply_event, flatten
-from ehbench.store import RunRecord
+from ehbench.store import NO_VERDICT, RunRecord
 
 # --- thresholds, exactly as in docs/claims.md ---
 NOMINAL_KO = 750.0  #: k_o of the nominal NLC [1/s]
 C1_MAX_OVERSHOOT = 2.0  #: NLC overshoot at most [%]
+C1_VERDICT = "ok"  #: the nominal NLC's run verdict must be this
 C2_MIN_EXCESS = 3.0  #: PID overshoot above NLC's by more than [points of %]
 C2_MAX_SS_ERROR = 1.0  #: PID steady-state error at most [% of the step]
-C4_MIN_SLOWER = 0.25  #: LSFI rise and settling longer than NLC's by at least [fraction]
+C4_MIN_LAG_EXCESS = 0.25  #: LSFI lag above NLC's by more than [fraction of the ref's rise]
+C4_MIN_SETTLING_RATIO = 1.25  #: LSFI settling time at least this times NLC's [-]
 C4_MAX_TRAVEL_RATIO = 1.01  #: LSFI max travel at most this times NLC's [-]
 C6_KO_GRID = (250.0, 500.0, 750.0, 1000.0, 1500.0)  #: k_o values of C6 [1/s]
-C6_NOISE = 0.05  #: allowance between neighbours for the monotonic trends [fraction]
-C6_MIN_RISE_RATIO = 1.1  #: rise(250) at least this times rise(1500) [-]
+C6_LAG_REL_ALLOWANCE = 0.05  #: lag may rise between neighbours by 5 % ... [fraction]
+C6_LAG_ABS_ALLOWANCE = 0.05e-3  #: ... or 0.05 ms, whichever is larger [s]
+C6_CURRENT_ALLOWANCE = 0.05  #: peak current may fall between neighbours by [fraction]
+C6_MIN_LAG_DROP = 1e-3  #: lag(250) - lag(1500) at least (one sampling period) [s]
 C7_MAX_NOMINAL_OVERSHOOT = 2.0  #: overshoot at k_o = 750 at most [%]
 C7_HIGH_KO = 1500.0  #: C7 looks at the lowest k_o >= this in the sweep [1/s]
-C7_MIN_OVERSHOOT = 5.0  #: overshoot above [%] ...
-C7_MIN_SIGN_CHANGES = 3  #: ... or at least this many error sign changes after the peak
+C7_MIN_OVERSHOOT = 5.0  #: overshoot above [%], or it oscillates (``oscillates`` = 1)
 C8_FACTOR = 0.75  #: beta_e mismatch factor of C8 [-]
 C8_MIN_OVERSHOOT = 2.0  #: overshoot above [%]
 C8_MIN_CURRENT_RATIO = 1.5  #: peak current at least this times nominal [-]
 C9_FACTOR = 1.25  #: beta_e factor that is "virtually nominal" [-]
-C9_RISE_TOL = 0.10  #: rise time within this fraction of nominal [-]
+C9_LAG_TOL = 0.10  #: lag within this fraction of the reference's rise of nominal [-]
 C9_OVERSHOOT_POINTS = 1.0  #: overshoot at most nominal + this [points of %]
-C9_SLOW_FACTOR = 1.5  #: beta_e factor whose rise time exceeds nominal [-]
+C9_SLOW_FACTOR = 1.5  #: beta_e factor whose lag exceeds nominal [-]
 C10_LOW = 0.84  #: Cv factor that already overshoots [-]
 C10_MIN_OVERSHOOT = 2.0  #: overshoot above [%]
 C10_HIGH = 1.25  #: Cv factor that stays near nominal [-]
-C10_RISE_TOL = 0.15  #: rise time within this fraction of nominal [-]
+C10_LAG_TOL = 0.15  #: lag within this fraction of the reference's rise of nominal [-]
 C10_OVERSHOOT_POINTS = 1.0  #: overshoot at most nominal + this [points of %]
 C11_FACTOR = 0.84  #: the low-side factor compared between Cv and beta_e [-]
 C12_HIGH_FACTOR = 2.0  #: the CL grid must include 200 % of nominal [-]
 C12_MAX_NOMINAL_ERROR = 0.5  #: steady-state error at the nominal CL at most [% of the step]
 C12_CURRENT_TOL = 0.10  #: peak current within this fraction of nominal across the grid [-]
 C13_OVERSHOOT_TOL = 0.05  #: integration tolerance of the overshoot without a check [points]
-C13_RISE_TOL = 1e-4  #: integration tolerance of the rise time without a check [s]
+C13_LAG_TOL = 1e-4  #: integration tolerance of the lag without a check [s]
 C13_OVERSHOOT_FLOOR = 0.01  #: floor of a measured overshoot tolerance [points]
-C13_RISE_FLOOR = 1e-5  #: floor of a measured rise-time tolerance [s]
+C13_LAG_FLOOR = 1e-5  #: floor of a measured lag tolerance [s]
+C14_KI_FACTOR = 0.25  #: the PID's integral gain factor of C14 [-]
 PORTS_EQUAL_RTOL = 1e-9  #: valve ports count as equal within this relative spread [-]
-MATCH_RTOL = 1e-6  #: grid values match within this relative tolerance [-]
+MATCH_RTOL = 1e-6  #: grid values (and "all else equal") match within this [-]
 
 #: Table A.1 values, used as the nominal when no nominal run says otherwise (SI).
 TABLE_A1 = {
@@ -76,6 +91,7 @@ KO_KEY = "controller.k_o"
 BETA_KEY = "controller.model.beta_e"
 CV_KEY = "controller.model.Cv"
 CL_KEY = "controller.model.C_L"
+KI_KEY = "controller.Ki"  #: the PID's integral gain (ehbench.control.pid.PIDParams.Ki)
 PORT_KEYS = tuple(f"rig.valve.Cv{j}" for j in range(1, 5))
 #: Group names the claims read (a second reference set adds the suffix ``_alt``).
 CLAIM_GROUPS = (
@@ -87,10 +103,35 @@ CLAIM_GROUPS = (
     "ports",
     "ports_equal",
     "integrator_check",
+    "pid_ki",
 )
 SET_SUFFIXES = ("", "_alt")
 #: A rig variant of a claim set: ``<group><suffix>@<variant>`` (``ko@Ks_3MN``, ``ko_alt@x``).
 VARIANT_SEP = "@"
+
+
+class Onset(Protocol):
+    """The onset gain of a claim set, as ``ehbench onset`` stores it (read elsewhere).
+
+    Attributes: ``k_onset`` [1/s], the smallest k_o at which the nominal NLC overshoots by
+    more than 2 % or oscillates; ``k_lo``, ``k_hi`` [1/s], the bracket of the bisection;
+    ``criterion`` (text); ``n_runs``, the simulations it took.
+    """
+
+    @property
+    def k_onset(self) -> float: ...
+    @property
+    def k_lo(self) -> float: ...
+    @property
+    def k_hi(self) -> float: ...
+    @property
+    def criterion(self) -> str: ...
+    @property
+    def n_runs(self) -> int: ...
+
+
+#: The claims whose table rows carry the onset gain.
+ONSET_CLAIMS = ("C7", "C8")
 
 
 def parse_set(name: str) -> tuple[str, str] | None:
@@ -171,6 +212,7 @@ class ClaimResult:
     holds: bool | None
     numbers: dict[str, Any]
     detail: str
+    onset: Onset | None = None  #: the set's onset gain, on C7 and C8 only (a result)
 
     @property
     def verdict(self) -> str:
@@ -209,6 +251,12 @@ def _close(a: float, b: float) -> bool:
 
 def _finite(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def ref_rise(ev: Evidence, nom: RunRecord | None = None) -> float:
+    """The reference's own 10-90 % rise [s]: ``ref_rise_time_s`` of the nominal run ``nom``
+    (the set's nominal NLC if None)."""
+    return metric(nom if nom is not None else nominal(ev), "ref_rise_time_s")
 
 
 def metric(rec: RunRecord, key: str) -> float:
@@ -338,6 +386,16 @@ def _ok(flag: bool) -> str:
     return "ok" if flag else "FAILS"
 
 
+def _frac(x: float) -> str:
+    """A fraction as a percentage in the table's style: 0.05 -> '5 %'."""
+    return f"{100 * x:g} %"
+
+
+def _run_verdict(rec: RunRecord) -> str:
+    """' (run verdict: X)' for a run whose verdict is not 'ok', else ''."""
+    return "" if rec.verdict == "ok" else f" (run verdict: {rec.verdict})"
+
+
 def _r(v: float) -> float:
     """A number for the table: 4 significant digits (inf kept)."""
     return v if not math.isfinite(v) else float(f"{v:.4g}")
@@ -349,9 +407,15 @@ def _r(v: float) -> float:
 def check_c1(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
     nom = nominal(ev)
     os_ = metric(nom, "overshoot_pct")
-    holds = os_ <= C1_MAX_OVERSHOOT
-    detail = f"NLC ('{nom.label}') overshoot {_pct(os_)} <= {C1_MAX_OVERSHOOT} %"
-    return holds, {"nlc_overshoot_pct": _r(os_)}, detail
+    if nom.verdict == NO_VERDICT:
+        raise Missing(f"'{nom.label}' has no stored run verdict (a file from before verdicts)")
+    a, b = os_ <= C1_MAX_OVERSHOOT, nom.verdict == C1_VERDICT
+    nums = {"nlc_overshoot_pct": _r(os_), "nlc_verdict": nom.verdict}
+    detail = (
+        f"NLC ('{nom.label}') overshoot {_pct(os_)} <= {C1_MAX_OVERSHOOT} % [{_ok(a)}]; "
+        f"run verdict '{nom.verdict}' is '{C1_VERDICT}' [{_ok(b)}]"
+    )
+    return a and b, nums, detail
 
 
 def check_c2(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
@@ -365,8 +429,8 @@ def check_c2(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
         "pid_ss_error_pct_of_step": _r(ss),
     }
     detail = (
-        f"PID overshoot {_pct(os_p)} > NLC {_pct(os_n)} + {C2_MIN_EXCESS} [{_ok(a)}]; "
-        f"PID |e_ss| {ss:.3f} % of step <= {C2_MAX_SS_ERROR} % [{_ok(b)}]"
+        f"PID overshoot {_pct(os_p)} > NLC {_pct(os_n)} + {C2_MIN_EXCESS:g} points "
+        f"[{_ok(a)}]; PID |e_ss| {ss:.3f} % of the step <= {C2_MAX_SS_ERROR:g} % [{_ok(b)}]"
     )
     return a and b, nums, detail
 
@@ -414,24 +478,28 @@ def check_c3(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
 
 def check_c4(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
     lsfi, nlc = by_controller(ev, "lsfi"), by_controller(ev, "nlc")
-    rise = (metric(lsfi, "rise_time_s"), metric(nlc, "rise_time_s"))
+    lag = (metric(lsfi, "lag_s"), metric(nlc, "lag_s"))
     settle = (metric(lsfi, "settling_time_s"), metric(nlc, "settling_time_s"))
     travel = (metric(lsfi, "max_travel_mm"), metric(nlc, "max_travel_mm"))
-    k = 1.0 + C4_MIN_SLOWER
-    a, b = rise[0] >= k * rise[1], settle[0] >= k * settle[1]
+    rr = ref_rise(ev, nlc)
+    margin = C4_MIN_LAG_EXCESS * rr
+    a = lag[0] > lag[1] + margin
+    b = settle[0] >= C4_MIN_SETTLING_RATIO * settle[1]
     c = travel[0] <= C4_MAX_TRAVEL_RATIO * travel[1]
     nums = {
-        "lsfi_rise_s": _r(rise[0]),
-        "nlc_rise_s": _r(rise[1]),
+        "lsfi_lag_s": _r(lag[0]),
+        "nlc_lag_s": _r(lag[1]),
+        "ref_rise_s": _r(rr),
         "lsfi_settling_s": _r(settle[0]),
         "nlc_settling_s": _r(settle[1]),
         "lsfi_max_travel_mm": _r(travel[0]),
         "nlc_max_travel_mm": _r(travel[1]),
     }
     detail = (
-        f"rise LSFI {_ms(rise[0])} >= {k:g} x NLC {_ms(rise[1])} [{_ok(a)}]; "
-        f"settling LSFI {_ms(settle[0])} >= {k:g} x NLC {_ms(settle[1])} [{_ok(b)}]; "
-        f"travel LSFI {travel[0]:.3f} <= {C4_MAX_TRAVEL_RATIO} x NLC {travel[1]:.3f} mm "
+        f"lag LSFI {_ms(lag[0])} > NLC {_ms(lag[1])} + {_frac(C4_MIN_LAG_EXCESS)} of the "
+        f"reference's rise {_ms(rr)} = {_ms(lag[1] + margin)} [{_ok(a)}]; settling LSFI "
+        f"{_ms(settle[0])} >= {C4_MIN_SETTLING_RATIO:g} x NLC {_ms(settle[1])} [{_ok(b)}]; "
+        f"travel LSFI {travel[0]:.3f} <= {C4_MAX_TRAVEL_RATIO:g} x NLC {travel[1]:.3f} mm "
         f"[{_ok(c)}]"
     )
     return a and b and c, nums, detail
@@ -456,25 +524,83 @@ def check_c5(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
     return a and b, nums, detail
 
 
+def _lag_rises(grid: Sequence[float], lag: Sequence[float]) -> tuple[list[str], list[str]]:
+    """(rises beyond the allowance, rises within it) of the lag between neighbours; the
+    allowance is 5 % of the lower k_o's lag or 0.05 ms, whichever is larger."""
+    beyond, within = [], []
+    for k0, k1, l0, l1 in zip(grid, grid[1:], lag, lag[1:], strict=False):
+        allowance = max(C6_LAG_REL_ALLOWANCE * abs(l0), C6_LAG_ABS_ALLOWANCE)
+        if l1 > l0:
+            text = f"{k0:g}->{k1:g} {1e3 * (l1 - l0):+.2f} ms"
+            (beyond if l1 > l0 + allowance else within).append(text)
+    return beyond, within
+
+
+def _current_falls(grid: Sequence[float], peak: Sequence[float]) -> tuple[list[str], list[str]]:
+    """(falls beyond the 5 % allowance, falls within it) of the peak current."""
+    beyond, within = [], []
+    for k0, k1, p0, p1 in zip(grid, grid[1:], peak, peak[1:], strict=False):
+        if p1 < p0:
+            text = f"{k0:g}->{k1:g} {100 * (p1 / p0 - 1):+.1f} %"
+            (beyond if p1 < (1 - C6_CURRENT_ALLOWANCE) * p0 else within).append(text)
+    return beyond, within
+
+
+def _ok_unless(beyond: Sequence[str], within: Sequence[str]) -> str:
+    """'FAILS: <the steps beyond the allowance>', or 'ok' (naming the steps against the
+    trend that the allowance admitted, if any)."""
+    if beyond:
+        return "FAILS: " + ", ".join(beyond)
+    return "ok" if not within else "ok, within the allowance: " + ", ".join(within)
+
+
 def check_c6(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
     runs = [by_value(ev, "ko", KO_KEY, k) for k in C6_KO_GRID]
-    rise = [metric(r, "rise_time_s") for r in runs]
+    lag = [metric(r, "lag_s") for r in runs]
     peak = [metric(r, "peak_current_mA") for r in runs]
-    a = all(r1 <= (1 + C6_NOISE) * r0 for r0, r1 in zip(rise, rise[1:], strict=False))
-    b = all(p1 >= (1 - C6_NOISE) * p0 for p0, p1 in zip(peak, peak[1:], strict=False))
-    c = rise[0] >= C6_MIN_RISE_RATIO * rise[-1]
+    (rises, rises_ok), (falls, falls_ok) = (
+        _lag_rises(C6_KO_GRID, lag),
+        _current_falls(C6_KO_GRID, peak),
+    )
+    c = peak[-1] >= peak[0]
+    drop = lag[0] - lag[-1]
+    d = drop >= C6_MIN_LAG_DROP
+    lo, hi = f"{C6_KO_GRID[0]:g}", f"{C6_KO_GRID[-1]:g}"
     nums = {
-        **{f"rise_s@{k:g}": _r(v) for k, v in zip(C6_KO_GRID, rise, strict=True)},
+        **{f"lag_s@{k:g}": _r(v) for k, v in zip(C6_KO_GRID, lag, strict=True)},
         **{f"peak_current_mA@{k:g}": _r(v) for k, v in zip(C6_KO_GRID, peak, strict=True)},
+        f"lag_drop_s_{lo}_to_{hi}": _r(drop),
     }
     grid = "/".join(f"{k:g}" for k in C6_KO_GRID)
     detail = (
-        f"k_o {grid}: rise [ms] {' '.join(f'{1e3 * v:.2f}' for v in rise)} non-increasing "
-        f"(+{C6_NOISE:.0%}) [{_ok(a)}]; peak current [mA] "
-        f"{' '.join(f'{v:.3f}' for v in peak)} non-decreasing (-{C6_NOISE:.0%}) [{_ok(b)}]; "
-        f"rise(250)/rise(1500) = {rise[0] / rise[-1]:.3f} >= {C6_MIN_RISE_RATIO} [{_ok(c)}]"
+        f"k_o {grid}: lag [ms] {' '.join(f'{1e3 * v:.2f}' for v in lag)} non-increasing "
+        f"(allowance {_frac(C6_LAG_REL_ALLOWANCE)} or {1e3 * C6_LAG_ABS_ALLOWANCE:g} ms between "
+        f"neighbours) [{_ok_unless(rises, rises_ok)}]; peak current [mA] "
+        f"{' '.join(f'{v:.3f}' for v in peak)} non-decreasing (allowance "
+        f"{_frac(C6_CURRENT_ALLOWANCE)}) [{_ok_unless(falls, falls_ok)}]; current({hi}) {peak[-1]:.3f} >= "
+        f"current({lo}) {peak[0]:.3f} mA [{_ok(c)}]; lag({lo}) - lag({hi}) = {_ms(drop)} >= "
+        f"{_ms(C6_MIN_LAG_DROP)} [{_ok(d)}]"
     )
-    return a and b and c, nums, detail
+    return not rises and not falls and c and d, nums, detail
+
+
+def _branch(a: bool, b: bool, names: tuple[str, str]) -> str:
+    """Which branch of 'a or b' held, in words."""
+    if a and b:
+        return "both branches hold"
+    if a or b:
+        return f"the {names[0] if a else names[1]} branch holds"
+    return "neither branch holds"
+
+
+def _lowest_high_ko(ev: Evidence) -> RunRecord:
+    lowest = C7_HIGH_KO * (1 - MATCH_RTOL)
+    high = [
+        r for r in _group(ev, "ko") if _finite(r.params.get(KO_KEY)) and r.params[KO_KEY] >= lowest
+    ]
+    if not high:
+        raise Missing(f"group 'ko{ev.suffix}' has no k_o >= {C7_HIGH_KO:g}")
+    return min(high, key=lambda r: r.params[KO_KEY])
 
 
 def check_c7(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
@@ -483,28 +609,26 @@ def check_c7(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
     except Missing:
         nom = nominal(ev)
     os_nom = metric(nom, "overshoot_pct")
-    lowest = C7_HIGH_KO * (1 - MATCH_RTOL)
-    high = [
-        r for r in _group(ev, "ko") if _finite(r.params.get(KO_KEY)) and r.params[KO_KEY] >= lowest
-    ]
-    if not high:
-        raise Missing(f"group 'ko{ev.suffix}' has no k_o >= {C7_HIGH_KO:g}")
-    hi = min(high, key=lambda r: r.params[KO_KEY])
-    os_hi, osc = metric(hi, "overshoot_pct"), metric(hi, "oscillation_count")
+    hi = _lowest_high_ko(ev)
+    os_hi, osc = metric(hi, "overshoot_pct"), metric(hi, "oscillates")
+    exits = metric(hi, "band_exits")
     a = os_nom <= C7_MAX_NOMINAL_OVERSHOOT
-    b = os_hi > C7_MIN_OVERSHOOT or osc >= C7_MIN_SIGN_CHANGES
+    b1, b2 = os_hi > C7_MIN_OVERSHOOT, osc >= 1.0
     k = hi.params[KO_KEY]
     nums = {
-        "overshoot_pct@750": _r(os_nom),
+        f"overshoot_pct@{NOMINAL_KO:g}": _r(os_nom),
         f"overshoot_pct@{k:g}": _r(os_hi),
-        f"oscillation_count@{k:g}": osc,
+        f"oscillates@{k:g}": osc,
+        f"band_exits@{k:g}": exits,
     }
     detail = (
-        f"overshoot at 750: {_pct(os_nom)} <= {C7_MAX_NOMINAL_OVERSHOOT} % [{_ok(a)}]; "
-        f"at {k:g}: overshoot {_pct(os_hi)} > {C7_MIN_OVERSHOOT} % or sign changes "
-        f"{osc:g} >= {C7_MIN_SIGN_CHANGES} [{_ok(b)}]"
+        f"overshoot at {NOMINAL_KO:g}: {_pct(os_nom)} <= {C7_MAX_NOMINAL_OVERSHOOT:g} % "
+        f"[{_ok(a)}]; at {k:g}{_run_verdict(hi)}: overshoot {_pct(os_hi)} > "
+        f"{C7_MIN_OVERSHOOT:g} % [{_ok(b1)}] or oscillates ({exits:g} exits from the 2 % "
+        f"band, oscillates = {osc:g}) [{_ok(b2)}]: {_branch(b1, b2, ('overshoot', 'oscillates'))}"
+        f" [{_ok(b1 or b2)}]"
     )
-    return a and b, nums, detail
+    return a and (b1 or b2), nums, detail
 
 
 def _mismatch(ev: Evidence, group: str, key: str, f: float) -> tuple[RunRecord, RunRecord]:
@@ -513,60 +637,65 @@ def _mismatch(ev: Evidence, group: str, key: str, f: float) -> tuple[RunRecord, 
 
 def check_c8(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
     low, nom = _mismatch(ev, "beta_e", BETA_KEY, C8_FACTOR)
-    os_, rise, rise_n = (
-        metric(low, "overshoot_pct"),
-        metric(low, "rise_time_s"),
-        metric(nom, "rise_time_s"),
-    )
+    os_, lag, lag_n = metric(low, "overshoot_pct"), metric(low, "lag_s"), metric(nom, "lag_s")
     pk, pk_n = metric(low, "peak_current_mA"), metric(nom, "peak_current_mA")
-    a, b, c = os_ > C8_MIN_OVERSHOOT, rise < rise_n, pk >= C8_MIN_CURRENT_RATIO * pk_n
+    a, b, c = os_ > C8_MIN_OVERSHOOT, lag < lag_n, pk >= C8_MIN_CURRENT_RATIO * pk_n
     nums = {
         "overshoot_pct": _r(os_),
-        "rise_s": _r(rise),
-        "nominal_rise_s": _r(rise_n),
+        "lag_s": _r(lag),
+        "nominal_lag_s": _r(lag_n),
         "peak_current_mA": _r(pk),
         "nominal_peak_current_mA": _r(pk_n),
     }
     detail = (
-        f"beta_e x {C8_FACTOR}: overshoot {_pct(os_)} > {C8_MIN_OVERSHOOT} % [{_ok(a)}]; "
-        f"rise {_ms(rise)} < nominal {_ms(rise_n)} [{_ok(b)}]; peak current {pk:.3f} >= "
-        f"{C8_MIN_CURRENT_RATIO} x {pk_n:.3f} mA (ratio {pk / pk_n:.2f}) [{_ok(c)}]"
+        f"beta_e x {C8_FACTOR:g}{_run_verdict(low)}: overshoot {_pct(os_)} > "
+        f"{C8_MIN_OVERSHOOT:g} % [{_ok(a)}]; lag {_ms(lag)} < nominal {_ms(lag_n)} [{_ok(b)}]; "
+        f"peak current {pk:.3f} >= {C8_MIN_CURRENT_RATIO:g} x nominal {pk_n:.3f} mA "
+        f"(ratio {pk / pk_n:.2f}) [{_ok(c)}]"
     )
     return a and b and c, nums, detail
 
 
 def _near_nominal(
-    ev: Evidence, group: str, key: str, f: float, rise_tol: float, points: float
+    ev: Evidence, group: str, key: str, f: float, lag_tol: float, points: float
 ) -> tuple[bool, dict[str, Any], str]:
+    """Lag within ``lag_tol`` x the reference's rise of nominal, overshoot <= nominal +
+    ``points``, at factor ``f`` of ``key`` in ``group``."""
     run, nom = _mismatch(ev, group, key, f)
-    rise, rise_n = metric(run, "rise_time_s"), metric(nom, "rise_time_s")
+    lag, lag_n = metric(run, "lag_s"), metric(nom, "lag_s")
     os_, os_n = metric(run, "overshoot_pct"), metric(nom, "overshoot_pct")
-    dev = abs(rise - rise_n) / rise_n
-    a, b = dev <= rise_tol, os_ <= os_n + points
+    rr = ref_rise(ev, nom)
+    tol, dev = lag_tol * rr, abs(lag - lag_n)
+    a, b = dev <= tol, os_ <= os_n + points
     name = key.split(".")[-1]
     nums = {
-        f"{name}x{f:g}_rise_s": _r(rise),
-        "nominal_rise_s": _r(rise_n),
+        f"{name}x{f:g}_lag_s": _r(lag),
+        "nominal_lag_s": _r(lag_n),
+        "ref_rise_s": _r(rr),
         f"{name}x{f:g}_overshoot_pct": _r(os_),
         "nominal_overshoot_pct": _r(os_n),
     }
     detail = (
-        f"{name} x {f:g}: rise {_ms(rise)} vs nominal {_ms(rise_n)} ({dev:.1%} <= "
-        f"{rise_tol:.0%}) [{_ok(a)}]; overshoot {_pct(os_)} <= {_pct(os_n)} + {points:g} "
-        f"[{_ok(b)}]"
+        f"{name} x {f:g}{_run_verdict(run)}: lag {_ms(lag)} vs nominal {_ms(lag_n)}, "
+        f"|difference| {_ms(dev)} <= {_ms(tol)} ({_frac(lag_tol)} of the reference's rise "
+        f"{_ms(rr)}) [{_ok(a)}]; overshoot {_pct(os_)} <= nominal {_pct(os_n)} + {points:g} "
+        f"point [{_ok(b)}]"
     )
     return a and b, nums, detail
 
 
 def check_c9(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
     ab, nums, detail = _near_nominal(
-        ev, "beta_e", BETA_KEY, C9_FACTOR, C9_RISE_TOL, C9_OVERSHOOT_POINTS
+        ev, "beta_e", BETA_KEY, C9_FACTOR, C9_LAG_TOL, C9_OVERSHOOT_POINTS
     )
     slow, nom = _mismatch(ev, "beta_e", BETA_KEY, C9_SLOW_FACTOR)
-    rise, rise_n = metric(slow, "rise_time_s"), metric(nom, "rise_time_s")
-    c = rise > rise_n
-    nums[f"beta_ex{C9_SLOW_FACTOR:g}_rise_s"] = _r(rise)
-    detail += f"; beta_e x {C9_SLOW_FACTOR:g}: rise {_ms(rise)} > nominal {_ms(rise_n)} [{_ok(c)}]"
+    lag, lag_n = metric(slow, "lag_s"), metric(nom, "lag_s")
+    c = lag > lag_n
+    nums[f"beta_ex{C9_SLOW_FACTOR:g}_lag_s"] = _r(lag)
+    detail += (
+        f"; beta_e x {C9_SLOW_FACTOR:g}{_run_verdict(slow)}: lag {_ms(lag)} > nominal "
+        f"{_ms(lag_n)} [{_ok(c)}]"
+    )
     return ab and c, nums, detail
 
 
@@ -574,49 +703,34 @@ def check_c10(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
     low = by_factor(ev, "cv", CV_KEY, C10_LOW)
     os_low = metric(low, "overshoot_pct")
     a = os_low > C10_MIN_OVERSHOOT
-    bc, nums, detail = _near_nominal(ev, "cv", CV_KEY, C10_HIGH, C10_RISE_TOL, C10_OVERSHOOT_POINTS)
+    bc, nums, detail = _near_nominal(ev, "cv", CV_KEY, C10_HIGH, C10_LAG_TOL, C10_OVERSHOOT_POINTS)
     nums = {f"Cvx{C10_LOW:g}_overshoot_pct": _r(os_low), **nums}
     detail = (
-        f"Cv x {C10_LOW:g}: overshoot {_pct(os_low)} > {C10_MIN_OVERSHOOT} % [{_ok(a)}]; " + detail
+        f"Cv x {C10_LOW:g}{_run_verdict(low)}: overshoot {_pct(os_low)} > "
+        f"{C10_MIN_OVERSHOOT:g} % [{_ok(a)}]; " + detail
     )
     return a and bc, nums, detail
 
 
-def interpolated_overshoot(ev: Evidence, group: str, key: str, f: float) -> tuple[float, str]:
-    """Overshoot of ``group`` at factor ``f``: the run's, or linear between its neighbours."""
-    try:
-        return metric(by_factor(ev, group, key, f), "overshoot_pct"), "measured"
-    except Missing:
-        pass
-    pts = []
-    for r in _group(ev, group):
-        try:
-            pts.append((factor(ev, r, key), r))
-        except Missing:
-            continue
-    below = [p for p in pts if p[0] < f]
-    above = [p for p in pts if p[0] > f]
-    if not below or not above:
-        raise Missing(f"group '{group}{ev.suffix}' does not bracket x {f:g}")
-    (f0, r0), (f1, r1) = max(below, key=lambda p: p[0]), min(above, key=lambda p: p[0])
-    y0, y1 = metric(r0, "overshoot_pct"), metric(r1, "overshoot_pct")
-    return y0 + (y1 - y0) * (f - f0) / (f1 - f0), f"interpolated between x {f0:g} and x {f1:g}"
-
-
 def check_c11(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
-    os_cv = metric(by_factor(ev, "cv", CV_KEY, C11_FACTOR), "overshoot_pct")
-    os_be, how = interpolated_overshoot(ev, "beta_e", BETA_KEY, C11_FACTOR)
-    holds = os_cv >= os_be
+    cv_r = by_factor(ev, "cv", CV_KEY, C11_FACTOR)
+    be_r = by_factor(ev, "beta_e", BETA_KEY, C11_FACTOR)
+    os_cv, os_be = metric(cv_r, "overshoot_pct"), metric(be_r, "overshoot_pct")
+    me_cv, me_be = metric(cv_r, "max_error_N"), metric(be_r, "max_error_N")
+    a, b = os_cv >= os_be, me_cv >= me_be
+    f = f"{C11_FACTOR:g}"
     nums = {
-        f"Cvx{C11_FACTOR:g}_overshoot_pct": _r(os_cv),
-        f"beta_ex{C11_FACTOR:g}_overshoot_pct": _r(os_be),
-        "beta_e_value": how,
+        f"Cvx{f}_overshoot_pct": _r(os_cv),
+        f"beta_ex{f}_overshoot_pct": _r(os_be),
+        f"Cvx{f}_max_error_N": _r(me_cv),
+        f"beta_ex{f}_max_error_N": _r(me_be),
     }
     detail = (
-        f"overshoot at Cv x {C11_FACTOR:g} {_pct(os_cv)} >= at beta_e x {C11_FACTOR:g} "
-        f"{_pct(os_be)} ({how})"
+        f"overshoot at Cv x {f} {_pct(os_cv)} >= at beta_e x {f} {_pct(os_be)} [{_ok(a)}]; "
+        f"max |error| during the transition at Cv x {f} {me_cv:.1f} N >= at beta_e x {f} "
+        f"{me_be:.1f} N [{_ok(b)}]"
     )
-    return holds, nums, detail
+    return a and b, nums, detail
 
 
 def _strictly_monotonic(ys: Sequence[float]) -> bool:
@@ -634,7 +748,7 @@ def check_c12(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
     if not any(v < 0 for v, _ in grid):
         raise Missing(f"group 'cl{ev.suffix}' has no negative C_L")
     if not any(_close(v, C12_HIGH_FACTOR * cl_nom) for v, _ in grid):
-        raise Missing(f"group 'cl{ev.suffix}' has no C_L at {C12_HIGH_FACTOR:.0%} of nominal")
+        raise Missing(f"group 'cl{ev.suffix}' has no C_L at {_frac(C12_HIGH_FACTOR)} of nominal")
     nom = next((r for v, r in grid if _close(v, cl_nom)), None)
     if nom is None:
         raise Missing(f"group 'cl{ev.suffix}' has no run at the nominal C_L")
@@ -656,7 +770,7 @@ def check_c12(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
         f"C_L {'/'.join(f'{p:.0f}' for p in pct)} % of nominal: e_ss [N] "
         f"{' '.join(f'{e:.1f}' for e in errs)} strictly monotonic [{_ok(a)}]; at nominal "
         f"{e_nom:.3f} % of step <= {C12_MAX_NOMINAL_ERROR} % [{_ok(b)}]; peak current "
-        f"within {dev:.1%} of nominal <= {C12_CURRENT_TOL:.0%} [{_ok(c)}]"
+        f"within {100 * dev:.1f} % of nominal <= {_frac(C12_CURRENT_TOL)} [{_ok(c)}]"
     )
     return a and b and c, nums, detail
 
@@ -695,30 +809,31 @@ def _diff(rec: RunRecord, ref: RunRecord, key: str) -> float:
 
 
 def tolerance(ev: Evidence) -> tuple[float, float, str]:
-    """Integration tolerance (overshoot [points], rise [s], source) for C13.
+    """Integration tolerance (overshoot [points], lag [s], source) for C13.
 
-    From group ``integrator_check``: the largest |rk4 - reference| of overshoot and rise
-    (application and removal) over its reference-integrator runs, each paired with its rk4
-    run (the same params, else the nominal run), floored at `C13_OVERSHOOT_FLOOR` and
-    `C13_RISE_FLOOR`; without that group, `C13_OVERSHOOT_TOL` and `C13_RISE_TOL`.
+    From group ``integrator_check``: the largest |rk4 - reference| of the overshoot and the
+    lag (application and removal) over its reference-integrator runs, each paired with its
+    rk4 run (the same params, else the nominal run), floored at `C13_OVERSHOOT_FLOOR` and
+    `C13_LAG_FLOOR`; without that group, `C13_OVERSHOOT_TOL` and `C13_LAG_TOL`.
     """
     recs = ev.groups.get("integrator_check", ())
     refs = [r for r in recs if _integrator(ev, r) == "reference"]
     if not refs:
-        return C13_OVERSHOOT_TOL, C13_RISE_TOL, "default constants (no integrator_check group)"
-    d_os, d_rise = 0.0, 0.0
+        return C13_OVERSHOOT_TOL, C13_LAG_TOL, "default constants (no integrator_check group)"
+    d_os, d_lag = 0.0, 0.0
     try:
         for ref in refs:
             rk4 = _rk4_partner(ev, recs, ref)
             d_os = max(d_os, _diff(rk4, ref, "overshoot_pct"))
-            d_rise = max(d_rise, _diff(rk4, ref, "rise_time_s"))
+            d_lag = max(d_lag, _diff(rk4, ref, "lag_s"))
     except Missing as exc:
-        return C13_OVERSHOOT_TOL, C13_RISE_TOL, f"default constants (integrator_check: {exc})"
-    return (
-        max(d_os, C13_OVERSHOOT_FLOOR),
-        max(d_rise, C13_RISE_FLOOR),
-        f"integrator_check{ev.suffix}: max |rk4 - reference| over {len(refs)} run(s)",
+        return C13_OVERSHOOT_TOL, C13_LAG_TOL, f"default constants (integrator_check: {exc})"
+    source = (
+        f"integrator_check{ev.suffix}: max |rk4 - reference| {d_os:.2g} points, "
+        f"{1e3 * d_lag:.2g} ms over {len(refs)} run(s), floored at {C13_OVERSHOOT_FLOOR:g} "
+        f"points, {1e3 * C13_LAG_FLOOR:g} ms"
     )
+    return max(d_os, C13_OVERSHOOT_FLOOR), max(d_lag, C13_LAG_FLOOR), source
 
 
 def _integrator(ev: Evidence, r: RunRecord) -> str:
@@ -737,36 +852,106 @@ def _rk4_partner(ev: Evidence, recs: Sequence[RunRecord], ref: RunRecord) -> Run
 
 def check_c13(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
     per, eq = ports_pair(ev)
-    tol_os, tol_rise, source = tolerance(ev)
+    tol_os, tol_lag, source = tolerance(ev)
 
     def asym(r: RunRecord) -> tuple[float, float]:
         return (
             abs(metric(r, "overshoot_pct") - metric(r, "overshoot_pct_down")),
-            abs(metric(r, "rise_time_s") - metric(r, "rise_time_s_down")),
+            abs(metric(r, "lag_s") - metric(r, "lag_s_down")),
         )
 
-    (o1, r1), (o0, r0) = asym(per), asym(eq)
-    a = o1 > tol_os or r1 > tol_rise
-    b = o0 <= tol_os and r0 <= tol_rise
+    (o1, l1), (o0, l0) = asym(per), asym(eq)
+    a_os, a_lag = o1 > tol_os, l1 > tol_lag
+    b_os, b_lag = o0 <= tol_os, l0 <= tol_lag
     nums = {
         "per_port_overshoot_asym_pts": _r(o1),
-        "per_port_rise_asym_s": _r(r1),
+        "per_port_lag_asym_s": _r(l1),
         "equal_port_overshoot_asym_pts": _r(o0),
-        "equal_port_rise_asym_s": _r(r0),
+        "equal_port_lag_asym_s": _r(l0),
         "tol_overshoot_pts": _r(tol_os),
-        "tol_rise_s": _r(tol_rise),
+        "tol_lag_s": _r(tol_lag),
         "tolerance": source,
     }
     detail = (
-        f"per-port |OS-OS_down| {o1:.3f} pts, |rise-rise_down| {1e3 * r1:.3f} ms: one > tol "
-        f"({tol_os:.3f} pts, {1e3 * tol_rise:.3f} ms) [{_ok(a)}]; equal ports {o0:.3f} pts, "
-        f"{1e3 * r0:.3f} ms: both <= tol [{_ok(b)}]; tolerance: {source}"
+        f"tolerance {tol_os:.3f} points, {1e3 * tol_lag:.3f} ms ({source}); per-port ports: "
+        f"|OS - OS_down| {o1:.3f} points > tol [{_ok(a_os)}] or |lag - lag_down| "
+        f"{1e3 * l1:.3f} ms > tol [{_ok(a_lag)}]: {_branch(a_os, a_lag, ('overshoot', 'lag'))}"
+        f" [{_ok(a_os or a_lag)}]; equal ports: {o0:.3f} points <= tol [{_ok(b_os)}] and "
+        f"{1e3 * l0:.3f} ms <= tol [{_ok(b_lag)}]"
+    )
+    return (a_os or a_lag) and b_os and b_lag, nums, detail
+
+
+# --- C14: the PID's integral gain ---
+
+
+def _ki_factor(ev: Evidence, rec: RunRecord, tuned: RunRecord) -> float | None:
+    """A PID run's factor on the integral gain: its stored scale, else Ki / the tuned Ki."""
+    given = rec.given.get(KI_KEY)
+    if isinstance(given, dict) and _finite(given.get("scale")):
+        return float(given["scale"])
+    ki = rec.params.get(KI_KEY)
+    base = ev.cases.get(tuned.run_id, CaseInfo()).values.get(KI_KEY)
+    if _finite(ki) and _finite(base) and base != 0:
+        return float(ki) / float(base)
+    return None
+
+
+def _all_else_equal(ev: Evidence, a: RunRecord, b: RunRecord) -> str:
+    """'' if the controller values of two runs agree except Ki (and their steps agree),
+    else the first key that differs; 'not checked' without case values."""
+    ca, cb = ev.cases.get(a.run_id, CaseInfo()), ev.cases.get(b.run_id, CaseInfo())
+    if not ca.values or not cb.values:
+        return "not checked (no case values)"
+    for key in sorted((set(ca.values) | set(cb.values)) - {KI_KEY}):
+        va, vb = ca.values.get(key, math.nan), cb.values.get(key, math.nan)
+        if not _close(va, vb):
+            raise Missing(f"'{a.label}' differs from '{b.label}' in {key}, not only in Ki")
+    if _finite(ca.step_N) and _finite(cb.step_N) and not _close(ca.step_N, cb.step_N):
+        raise Missing(f"'{a.label}' and '{b.label}' have different steps")
+    return "ok"
+
+
+def low_ki_pid(ev: Evidence, tuned: RunRecord) -> RunRecord:
+    """The PID run of ``pid_ki`` (or ``comparison``) at integral gain x `C14_KI_FACTOR`."""
+    for group in ("pid_ki", "comparison"):
+        for r in ev.groups.get(group, ()):
+            f = _ki_factor(ev, r, tuned) if r.controller == "pid" and r is not tuned else None
+            if f is not None and _close(f, C14_KI_FACTOR):
+                return r
+    raise Missing(f"no PID run with Ki x {C14_KI_FACTOR:g} (group pid_ki{ev.suffix})")
+
+
+def check_c14(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
+    tuned = by_controller(ev, "pid")
+    low = low_ki_pid(ev, tuned)
+    same = _all_else_equal(ev, low, tuned)
+    os_l, os_t = metric(low, "overshoot_pct"), metric(tuned, "overshoot_pct")
+    e_l, e_t = abs(metric(low, "steady_state_error_N")), abs(metric(tuned, "steady_state_error_N"))
+    p_l, p_t = ss_error_pct(ev, low), ss_error_pct(ev, tuned)
+    a, b = os_l < os_t, e_l > e_t
+    nums = {
+        "low_ki_overshoot_pct": _r(os_l),
+        "tuned_overshoot_pct": _r(os_t),
+        "low_ki_ss_error_N": _r(e_l),
+        "tuned_ss_error_N": _r(e_t),
+    }
+    detail = (
+        f"PID Ki x {C14_KI_FACTOR:g}{_run_verdict(low)} (all else equal: {same}): overshoot "
+        f"{_pct(os_l)} < tuned PID {_pct(os_t)} [{_ok(a)}]; |e_ss| {e_l:.3g} N "
+        f"({p_l:.3f} % of the step) > tuned PID {e_t:.3g} N ({p_t:.3f} %) [{_ok(b)}]"
     )
     return a and b, nums, detail
 
 
 CLAIMS: tuple[ClaimSpec, ...] = (
-    ClaimSpec("C1", "4", "The nominal NLC does not overshoot.", "NLC overshoot <= 2 %", check_c1),
+    ClaimSpec(
+        "C1",
+        "4",
+        "The nominal NLC does not overshoot.",
+        "NLC overshoot <= 2 %, verdict ok",
+        check_c1,
+    ),
     ClaimSpec(
         "C2",
         "4",
@@ -785,85 +970,95 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "C4",
         "4",
         "LSFI is sluggish.",
-        "LSFI rise time and 2 % settling time both > "
-        "NLC's by >= 25 %; LSFI max travel <= 1.01 x NLC's",
+        "LSFI lag > NLC lag + 25 % of the reference's 10-90 % rise (11 ms), and LSFI 2 "
+        "% settling time >= 1.25 x NLC's; LSFI max travel <= 1.01 x NLC's",
         check_c4,
     ),
     ClaimSpec(
         "C5",
         "4",
-        "The NLC is best overall on rise, settling, overshoot and current together.",
+        "The NLC is best overall on lag, settling, overshoot and current together.",
         "NLC settling time is the smallest of the three, and NLC peak current < PID peak current",
         check_c5,
     ),
     ClaimSpec(
         "C6",
         "5",
-        "Raising k_o shortens the rise time and raises the current.",
-        "over k_o in {250, 500, 750, 1000, 1500}: rise time non-increasing, peak current "
-        "non-decreasing (5 % noise allowance between neighbours), and rise(250) >= 1.1 "
-        "rise(1500)",
+        "Raising k_o shortens the lag and raises the current.",
+        "over k_o in {250, 500, 750, 1000, 1500}: lag non-increasing (allowance 5 % or "
+        "0.05 ms between neighbours), peak current non-decreasing (5 % allowance "
+        "between neighbours) and current(1500) >= current(250); lag(250) - lag(1500) "
+        ">= 1 ms (one sampling period)",
         check_c6,
     ),
     ClaimSpec(
         "C7",
         "5",
         "Above about k_o = 1500 the response overshoots and oscillates.",
-        "overshoot at k_o = 750 <= 2 %; at the lowest k_o >= 1500 in the sweep, overshoot "
-        "> 5 % or an oscillation of >= 3 sign changes of the error after the peak",
+        "overshoot at k_o = 750 <= 2 %; at the lowest k_o >= 1500 in the sweep, "
+        "overshoot > 5 % or it oscillates (as defined above)",
         check_c7,
     ),
     ClaimSpec(
         "C8",
         "6",
-        "A lower beta_e in the controller is faster and overshoots at -25 %; "
-        "the current peak rises steeply.",
-        "beta_e x 0.75: overshoot > 2 %, rise time < nominal, peak current >= 1.5 x nominal",
+        "A lower beta_e in the controller is faster and overshoots at -25 %; the "
+        "current peak rises steeply.",
+        "beta_e x 0.75: overshoot > 2 %, lag < nominal lag, peak current >= 1.5 x nominal",
         check_c8,
     ),
     ClaimSpec(
         "C9",
         "6",
         "A higher beta_e is gentler and +25 % is virtually nominal.",
-        "beta_e x 1.25: rise time within 10 % of nominal and overshoot <= nominal + 1 "
-        "point; beta_e x 1.5: rise time > nominal",
+        "beta_e x 1.25: lag within 4.4 ms (10 % of the reference's rise) of nominal "
+        "and overshoot <= nominal + 1 point; beta_e x 1.5: lag > nominal lag",
         check_c9,
     ),
     ClaimSpec(
         "C10",
         "7",
         "A lower Cv overshoots already at -16 %; +25 % stays near nominal.",
-        "Cv x 0.84: overshoot > 2 %; Cv x 1.25: rise time within 15 % of nominal, "
-        "overshoot <= nominal + 1 point",
+        "Cv x 0.84: overshoot > 2 %; Cv x 1.25: lag within 6.6 ms (15 % of the "
+        "reference's rise) of nominal, overshoot <= nominal + 1 point",
         check_c10,
     ),
     ClaimSpec(
         "C11",
         "6, 7",
         "The response is more sensitive to Cv than to beta_e on the low side.",
-        "overshoot at Cv x 0.84 >= overshoot at beta_e x 0.84 (the beta_e grid "
-        "must include 0.84, or the value is interpolated and said so)",
+        "overshoot at Cv x 0.84 >= overshoot at beta_e x 0.84, and max |error| during "
+        "the transition at Cv x 0.84 >= that at beta_e x 0.84 (the beta_e grid must "
+        "include 0.84)",
         check_c11,
     ),
     ClaimSpec(
         "C12",
         "8",
         "A wrong CL shows as a steady-state force offset, and barely changes the current.",
-        "steady-state error strictly monotonic in the controller's CL "
-        "over its grid (which includes a negative value and 200 %), error at nominal CL "
-        "<= 0.5 % of the step, peak current within 10 % of nominal across the grid",
+        "steady-state error strictly monotonic in the controller's CL over its grid "
+        "(which includes a negative value and 200 %), error at nominal CL <= 0.5 % of "
+        "the step, peak current within 10 % of nominal across the grid",
         check_c12,
     ),
     ClaimSpec(
         "C13",
         "7, 8",
-        "Application and removal of the step are not symmetric when the "
-        "valve ports differ and the controller averages them.",
-        "with the per-port Cv of "
-        "Table A.1 in the rig, |overshoot - overshoot_down| or |rise - rise_down| differs "
-        "by more than the integration tolerance, and the asymmetry vanishes (within "
-        "tolerance) when the rig's ports are made equal",
+        "Application and removal of the step are not symmetric when the valve ports "
+        "differ and the controller averages them.",
+        "with the per-port Cv of Table A.1 in the rig, |overshoot - overshoot_down| or "
+        "|lag - lag_down| differs by more than the integration tolerance, and the "
+        "asymmetry vanishes (within tolerance) when the rig's ports are made equal",
         check_c13,
+    ),
+    ClaimSpec(
+        "C14",
+        "4 (text)",
+        "Lowering the PID's integral gain reduces its overshoot, at the price of a "
+        "steady-state error.",
+        "PID with its integral gain x 0.25, all else equal: overshoot < the tuned "
+        "PID's, and |steady-state error| > the tuned PID's",
+        check_c14,
     ),
 )
 
@@ -881,9 +1076,18 @@ def evaluate_claim(spec: ClaimSpec, ev: Evidence) -> ClaimResult:
     )
 
 
-def evaluate_claims(ev: Evidence) -> list[ClaimResult]:
-    """Every claim of `CLAIMS` on one evidence set."""
-    return [evaluate_claim(spec, ev) for spec in CLAIMS]
+def evaluate_claims(ev: Evidence, onset: Mapping[str, Onset] | None = None) -> list[ClaimResult]:
+    """Every claim of `CLAIMS` on one evidence set.
+
+    ``onset`` maps claim-set suffixes to onset gains (``ehbench.store.read_onset``); the
+    set's own (``onset[ev.suffix]``), if any, is attached to the results of
+    `ONSET_CLAIMS` (a result printed beside them, never part of their verdicts).
+    """
+    results = [evaluate_claim(spec, ev) for spec in CLAIMS]
+    mine = (onset or {}).get(ev.suffix)
+    if mine is None:
+        return results
+    return [replace(r, onset=mine) if r.id in ONSET_CLAIMS else r for r in results]
 
 
 def split_sets(

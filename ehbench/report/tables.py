@@ -12,7 +12,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-from ehbench.analysis.claims import ClaimResult, counts, is_variant
+from ehbench.analysis.claims import C8_FACTOR, NOMINAL_KO, ClaimResult, Onset, counts, is_variant
 from ehbench.store import RunRecord, metrics_csv, status_class
 
 __all__ = [
@@ -24,6 +24,7 @@ __all__ = [
     "calibration_totals",
     "claim_rows",
     "claims_markdown",
+    "onset_note",
     "has_variants",
     "markdown_table",
     "metric_tables",
@@ -154,9 +155,43 @@ def metrics_markdown(tables: Sequence[Table], source: str) -> str:
 CLAIM_HEADER = ("id", "fig", "claim", "measured as", "numbers", "verdict")
 
 
+def _onset_text(o: Onset) -> str:
+    return (
+        f"k_onset = {o.k_onset:.4g} 1/s (k_onset / {NOMINAL_KO:g} = {o.k_onset / NOMINAL_KO:.3f}; "
+        f"bracket {o.k_lo:.4g}-{o.k_hi:.4g} 1/s, {o.n_runs} runs, criterion: {o.criterion})"
+    )
+
+
+def onset_note(r: ClaimResult) -> str:
+    """What the row of C7 or C8 prints beside its numbers about the onset gain ('' else).
+
+    C7 and C8 get the set's onset gain when the claims were evaluated with one; C8 always
+    states the equivalence it rests on (tests/test_equivalence.py). A result, not a verdict.
+    """
+    parts = []
+    if r.id == "C8":
+        k = NOMINAL_KO / C8_FACTOR
+        parts.append(
+            f"beta_e x {C8_FACTOR:g} in the controller is exactly k_o = {k:g} 1/s with "
+            f"feed-forward 1/{C8_FACTOR:g} (tests/test_equivalence.py), so C8's overshoot "
+            f"means k_onset < {k:g} 1/s"
+        )
+    if r.id in ("C7", "C8") and r.onset is not None:
+        parts.append(_onset_text(r.onset))
+    return "; ".join(parts)
+
+
 def claim_rows(results: Sequence[ClaimResult]) -> tuple[tuple[str, ...], ...]:
-    """One row per claim: id, figure, claim, how it is measured, the numbers, the verdict."""
-    return tuple((r.id, r.figure, r.claim, r.measured, r.detail, r.verdict) for r in results)
+    """One row per claim: id, figure, claim, how it is measured, the numbers (with the
+    onset note of C7 and C8, `onset_note`), the verdict."""
+    rows = []
+    for r in results:
+        note = onset_note(r)
+        numbers = (
+            f"{r.detail}. Onset (a result, not part of the verdict): {note}" if note else r.detail
+        )
+        rows.append((r.id, r.figure, r.claim, r.measured, numbers, r.verdict))
+    return tuple(rows)
 
 
 def claims_markdown(sets: Mapping[str, Sequence[ClaimResult]], source: str) -> str:
@@ -164,7 +199,9 @@ def claims_markdown(sets: Mapping[str, Sequence[ClaimResult]], source: str) -> s
     parts = [
         f"# The paper's claims on {source}",
         "",
-        "Thresholds as in docs/claims.md; 'undecided' names the missing data.",
+        "Claims, measures and thresholds as in docs/claims.md (version 2 of the restated "
+        "claims); each sub-test prints its own numbers and [ok] or [FAILS]; 'undecided' "
+        "names the missing data.",
         "",
     ]
     if not sets:
