@@ -491,7 +491,7 @@ def test_c13_with_default_tolerance():
     assert res.holds is True and "the lag branch holds" in res.detail
     lag_stays = {**SYM, "lag_s": 0.0020, "lag_s_down": 0.0022}
     res = verdict("C13", evidence(*ports_group(ASYM, lag_stays)))
-    assert res.holds is False and "0.200 ms <= tol [FAILS]" in res.detail
+    assert res.holds is False and "0.2000 ms <= tol [FAILS]" in res.detail
 
 
 def test_c13_ports_equal_group_and_nominal():

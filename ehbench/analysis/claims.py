@@ -873,11 +873,11 @@ def check_c13(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
         "tolerance": source,
     }
     detail = (
-        f"tolerance {tol_os:.3f} points, {1e3 * tol_lag:.3f} ms ({source}); per-port ports: "
-        f"|OS - OS_down| {o1:.3f} points > tol [{_ok(a_os)}] or |lag - lag_down| "
-        f"{1e3 * l1:.3f} ms > tol [{_ok(a_lag)}]: {_branch(a_os, a_lag, ('overshoot', 'lag'))}"
-        f" [{_ok(a_os or a_lag)}]; equal ports: {o0:.3f} points <= tol [{_ok(b_os)}] and "
-        f"{1e3 * l0:.3f} ms <= tol [{_ok(b_lag)}]"
+        f"tolerance {tol_os:.4f} points, {1e3 * tol_lag:.4f} ms ({source}); per-port ports: "
+        f"|OS - OS_down| {o1:.4f} points > tol [{_ok(a_os)}] or |lag - lag_down| "
+        f"{1e3 * l1:.4f} ms > tol [{_ok(a_lag)}]: {_branch(a_os, a_lag, ('overshoot', 'lag'))}"
+        f" [{_ok(a_os or a_lag)}]; equal ports: {o0:.4f} points <= tol [{_ok(b_os)}] and "
+        f"{1e3 * l0:.4f} ms <= tol [{_ok(b_lag)}]"
     )
     return (a_os or a_lag) and b_os and b_lag, nums, detail
 
