@@ -577,8 +577,9 @@ def check_c6(ev: Evidence) -> tuple[bool, dict[str, Any], str]:
         f"(allowance {_frac(C6_LAG_REL_ALLOWANCE)} or {1e3 * C6_LAG_ABS_ALLOWANCE:g} ms between "
         f"neighbours) [{_ok_unless(rises, rises_ok)}]; peak current [mA] "
         f"{' '.join(f'{v:.3f}' for v in peak)} non-decreasing (allowance "
-        f"{_frac(C6_CURRENT_ALLOWANCE)}) [{_ok_unless(falls, falls_ok)}]; current({hi}) {peak[-1]:.3f} >= "
-        f"current({lo}) {peak[0]:.3f} mA [{_ok(c)}]; lag({lo}) - lag({hi}) = {_ms(drop)} >= "
+        f"{_frac(C6_CURRENT_ALLOWANCE)}) [{_ok_unless(falls, falls_ok)}]; "
+        f"current({hi}) {peak[-1]:.3f} >= current({lo}) {peak[0]:.3f} mA [{_ok(c)}]; "
+        f"lag({lo}) - lag({hi}) = {_ms(drop)} >= "
         f"{_ms(C6_MIN_LAG_DROP)} [{_ok(d)}]"
     )
     return not rises and not falls and c and d, nums, detail
