@@ -4,7 +4,7 @@
 # The calibration of the paper preset as a study (docs/calibration.md): the base case
 # and the claim groups of robustness.yaml, repeated for 16 claim sets: the
 # calibrated preset (@nominal) and one rig parameter at a time moved to the other
-# values tried, inside the ranges of RIG-NOTES.md. A group named <group>@<variant> is
+# values tried, inside the ranges of docs/rig-notes.md. A group named <group>@<variant> is
 # claim group <group> of claim set @<variant>; the report judges each set and draws the
 # claims matrix (docs/report.md). Only the rig's truth (and sim.delay) changes: the
 # controllers keep their nominal beliefs (NLC: Table A.1 model, V_b = V_t = 40 cm^3)
@@ -12,7 +12,7 @@
 # retuned per variant). Every set has integrator_check, so C13's tolerance is measured
 # on each variant's own rig.
 name: calibration
-description: the claims of CLAIMS.md across rig variants around the calibrated paper preset
+description: the claims of docs/claims.md across rig variants around the calibrated paper preset
 rig:
   preset: paper
 controller:
@@ -43,6 +43,11 @@ groups:
     mode: zip
     vary: &comparison
       controller.kind: ["nlc", "pid", "lsfi"]
+  pid_ki@nominal:
+    set:
+      controller.kind: "pid"
+    vary: &pid_ki
+      controller.Ki: {"scale": [0.25]}
   ko@nominal:
     vary: &ko
       controller.k_o: [250, 500, 750, 1000, 1500, 2000]
@@ -72,6 +77,11 @@ groups:
     set: &Ks_1MN
       rig.specimen.K_s: "1 MN/m"
     vary: *comparison
+  pid_ki@Ks_1MN:
+    set:
+      rig.specimen.K_s: "1 MN/m"
+      controller.kind: "pid"
+    vary: *pid_ki
   ko@Ks_1MN:
     set: *Ks_1MN
     vary: *ko
@@ -98,6 +108,11 @@ groups:
     set: &Ks_3MN
       rig.specimen.K_s: "3 MN/m"
     vary: *comparison
+  pid_ki@Ks_3MN:
+    set:
+      rig.specimen.K_s: "3 MN/m"
+      controller.kind: "pid"
+    vary: *pid_ki
   ko@Ks_3MN:
     set: *Ks_3MN
     vary: *ko
@@ -124,6 +139,11 @@ groups:
     set: &spool_80Hz
       rig.valve.f_n: "80 Hz"
     vary: *comparison
+  pid_ki@spool_80Hz:
+    set:
+      rig.valve.f_n: "80 Hz"
+      controller.kind: "pid"
+    vary: *pid_ki
   ko@spool_80Hz:
     set: *spool_80Hz
     vary: *ko
@@ -150,6 +170,11 @@ groups:
     set: &spool_160Hz
       rig.valve.f_n: "160 Hz"
     vary: *comparison
+  pid_ki@spool_160Hz:
+    set:
+      rig.valve.f_n: "160 Hz"
+      controller.kind: "pid"
+    vary: *pid_ki
   ko@spool_160Hz:
     set: *spool_160Hz
     vary: *ko
@@ -176,6 +201,11 @@ groups:
     set: &zeta_0_5
       rig.valve.zeta: 0.5
     vary: *comparison
+  pid_ki@zeta_0.5:
+    set:
+      rig.valve.zeta: 0.5
+      controller.kind: "pid"
+    vary: *pid_ki
   ko@zeta_0.5:
     set: *zeta_0_5
     vary: *ko
@@ -202,6 +232,11 @@ groups:
     set: &zeta_0_8
       rig.valve.zeta: 0.8
     vary: *comparison
+  pid_ki@zeta_0.8:
+    set:
+      rig.valve.zeta: 0.8
+      controller.kind: "pid"
+    vary: *pid_ki
   ko@zeta_0.8:
     set: *zeta_0_8
     vary: *ko
@@ -231,6 +266,14 @@ groups:
       rig.valve.u3: "-0.25 mA"
       rig.valve.u4: "-0.25 mA"
     vary: *comparison
+  pid_ki@lap_overlap_0.5pct:
+    set:
+      rig.valve.u1: "-0.25 mA"
+      rig.valve.u2: "-0.25 mA"
+      rig.valve.u3: "-0.25 mA"
+      rig.valve.u4: "-0.25 mA"
+      controller.kind: "pid"
+    vary: *pid_ki
   ko@lap_overlap_0.5pct:
     set: *lap_overlap_0_5pct
     vary: *ko
@@ -260,6 +303,14 @@ groups:
       rig.valve.u3: "0.05 mA"
       rig.valve.u4: "0.05 mA"
     vary: *comparison
+  pid_ki@lap_underlap_0.1pct:
+    set:
+      rig.valve.u1: "0.05 mA"
+      rig.valve.u2: "0.05 mA"
+      rig.valve.u3: "0.05 mA"
+      rig.valve.u4: "0.05 mA"
+      controller.kind: "pid"
+    vary: *pid_ki
   ko@lap_underlap_0.1pct:
     set: *lap_underlap_0_1pct
     vary: *ko
@@ -287,6 +338,12 @@ groups:
       rig.actuator.V_b: "30 cm^3"
       rig.actuator.V_t: "30 cm^3"
     vary: *comparison
+  pid_ki@V_30cm3:
+    set:
+      rig.actuator.V_b: "30 cm^3"
+      rig.actuator.V_t: "30 cm^3"
+      controller.kind: "pid"
+    vary: *pid_ki
   ko@V_30cm3:
     set: *V_30cm3
     vary: *ko
@@ -314,6 +371,12 @@ groups:
       rig.actuator.V_b: "45 cm^3"
       rig.actuator.V_t: "45 cm^3"
     vary: *comparison
+  pid_ki@V_45cm3:
+    set:
+      rig.actuator.V_b: "45 cm^3"
+      rig.actuator.V_t: "45 cm^3"
+      controller.kind: "pid"
+    vary: *pid_ki
   ko@V_45cm3:
     set: *V_45cm3
     vary: *ko
@@ -340,6 +403,11 @@ groups:
     set: &mp_5kg
       rig.actuator.m_p: "5 kg"
     vary: *comparison
+  pid_ki@mp_5kg:
+    set:
+      rig.actuator.m_p: "5 kg"
+      controller.kind: "pid"
+    vary: *pid_ki
   ko@mp_5kg:
     set: *mp_5kg
     vary: *ko
@@ -366,6 +434,11 @@ groups:
     set: &mp_20kg
       rig.actuator.m_p: "20 kg"
     vary: *comparison
+  pid_ki@mp_20kg:
+    set:
+      rig.actuator.m_p: "20 kg"
+      controller.kind: "pid"
+    vary: *pid_ki
   ko@mp_20kg:
     set: *mp_20kg
     vary: *ko
@@ -392,6 +465,11 @@ groups:
     set: &delay_0_5
       sim.delay: 0.5
     vary: *comparison
+  pid_ki@delay_0.5:
+    set:
+      sim.delay: 0.5
+      controller.kind: "pid"
+    vary: *pid_ki
   ko@delay_0.5:
     set: *delay_0_5
     vary: *ko
@@ -418,6 +496,11 @@ groups:
     set: &delay_1
       sim.delay: 1.0
     vary: *comparison
+  pid_ki@delay_1:
+    set:
+      sim.delay: 1.0
+      controller.kind: "pid"
+    vary: *pid_ki
   ko@delay_1:
     set: *delay_1
     vary: *ko
@@ -444,6 +527,11 @@ groups:
     set: &hose_off
       rig.supply.lines: false
     vary: *comparison
+  pid_ki@hose_off:
+    set:
+      rig.supply.lines: false
+      controller.kind: "pid"
+    vary: *pid_ki
   ko@hose_off:
     set: *hose_off
     vary: *ko

@@ -34,16 +34,16 @@ from typing import Any
 
 import yaml
 
-from ehbench.sim.case import SimSettings
-from ehbench.rig.presets import paper
 from ehbench.core.units import to_si
+from ehbench.rig.presets import paper
+from ehbench.sim.case import SimSettings
 
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "robustness.yaml"  #: base case and claim grids come from here
 TARGET = HERE / "calibration.yaml"
 BASE_KEYS = ("rig", "controller", "reference", "sim", "controllers")
 #: the claim groups of robustness.yaml repeated per variant, in page order
-GROUPS = ("comparison", "ko", "beta_e", "cv", "cl", "ports", "integrator_check")
+GROUPS = ("comparison", "pid_ki", "ko", "beta_e", "cv", "cl", "ports", "integrator_check")
 NOMINAL = "nominal"
 
 
@@ -251,7 +251,7 @@ def render(source: Path = SOURCE) -> str:
         "# The calibration of the paper preset as a study (docs/calibration.md): the base case",
         f"# and the claim groups of {source.name}, repeated for {len(vs)} claim sets: the",
         "# calibrated preset (@nominal) and one rig parameter at a time moved to the other",
-        "# values tried, inside the ranges of RIG-NOTES.md. A group named <group>@<variant> is",
+        "# values tried, inside the ranges of docs/rig-notes.md. A group named <group>@<variant> is",
         "# claim group <group> of claim set @<variant>; the report judges each set and draws the",
         "# claims matrix (docs/report.md). Only the rig's truth (and sim.delay) changes: the",
         "# controllers keep their nominal beliefs (NLC: Table A.1 model, V_b = V_t = 40 cm^3)",
@@ -259,7 +259,7 @@ def render(source: Path = SOURCE) -> str:
         "# retuned per variant). Every set has integrator_check, so C13's tolerance is measured",
         "# on each variant's own rig.",
         "name: calibration",
-        "description: the claims of CLAIMS.md across rig variants around the calibrated paper "
+        "description: the claims of docs/claims.md across rig variants around the calibrated paper "
         "preset",
         yaml.safe_dump(base, sort_keys=False, default_flow_style=False, width=100).rstrip(),
         "",
@@ -274,7 +274,11 @@ def render(source: Path = SOURCE) -> str:
             lines.append(f"  {group}@{v.name}:")
             if "mode" in body:
                 lines.append(f"    mode: {body['mode']}")
-            if v.sets:
+            own = list(body.get("set", {}).items())  # a group's own set (pid_ki: the kind)
+            if own:
+                lines.append("    set:")
+                lines += [f"      {key}: {_flow(val)}" for key, val in [*v.sets, *own]]
+            elif v.sets:
                 if k == 0:
                     lines.append(f"    set: &{_anchor(v.name)}")
                     lines += [f"      {key}: {_flow(val)}" for key, val in v.sets]

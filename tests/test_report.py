@@ -222,7 +222,7 @@ def test_claims_table_from_the_file(report, tiny_results):
     summary, _ = report
     md = (summary.out_dir / "claims.md").read_text()
     rows = [line for line in md.splitlines() if re.match(r"^\| C\d+ \|", line)]
-    assert len(rows) == 13
+    assert len(rows) == 14
     by_id = {r.split("|")[1].strip(): r for r in rows}
     # the tiny study has no k_o = 250: C6 cannot be decided, and says why
     assert by_id["C6"].rstrip(" |").endswith("undecided") and "250" in by_id["C6"]
@@ -337,7 +337,7 @@ def test_report_of_a_study_stored_without_traces(tmp_path, monkeypatch):
         summary.claims[""]["undecided"]
         + summary.claims[""]["holds"]
         + summary.claims[""]["does not hold"]
-        == 13
+        == 14
     )
 
 

@@ -58,13 +58,16 @@ def sampled_figures(f: Any, out_dir: Path, say: Progress) -> list[Drawn]:
 
 
 def judge(
-    records: Sequence[RunRecord], case: Callable[[str], Mapping[str, Any]]
+    records: Sequence[RunRecord],
+    case: Callable[[str], Mapping[str, Any]],
+    onset: Mapping[str, Any] | None = None,
 ) -> tuple[dict[str, cl.CaseInfo], dict[str, cl.Evidence], dict[str, list[cl.ClaimResult]]]:
     """(case info by run id, claim sets, their verdicts) of the listed runs; ``case`` gives
-    a run's stored case dict (the nightly history judges with the same CaseInfo.from_case)."""
+    a run's stored case dict (the nightly history judges with the same CaseInfo.from_case);
+    ``onset`` the stored onset gains by claim-set suffix, printed beside C7 and C8."""
     infos = {r.run_id: cl.CaseInfo.from_case(case(r.run_id)) for r in records}
     sets = cl.split_sets(records, infos)
-    return infos, sets, {s: cl.evaluate_claims(ev) for s, ev in sets.items()}
+    return infos, sets, {s: cl.evaluate_claims(ev, onset) for s, ev in sets.items()}
 
 
 def _write(path: Path, text: str) -> Path:
@@ -115,7 +118,7 @@ def _read_and_draw(
     reader = Reader(f)
     say(f"reading {results_path}: {len(records)} listed runs")
     say("judging the claims of docs/claims.md")
-    infos, sets, claim_sets = judge(records, reader.case)
+    infos, sets, claim_sets = judge(records, reader.case, store.read_onset(f))
     items, notes = plan(reader, records, sets, out)
     drawn = _draw(items, say, notes)
     drawn += sampled_figures(f, out, say)
