@@ -4,8 +4,9 @@
 # The calibration of the paper preset as a study (docs/calibration.md): the base case
 # and the claim groups of robustness.yaml, repeated for 16 claim sets: the
 # calibrated preset (@nominal) and one rig parameter at a time moved to the other
-# values tried, inside the ranges of docs/rig-notes.md. A group named <group>@<variant> is
-# claim group <group> of claim set @<variant>; the report judges each set and draws the
+# values tried, inside the ranges of docs/rig-notes.md. A group named
+# <group>@<variant> is claim group <group> of claim set @<variant>; the report judges
+# each set and draws the
 # claims matrix (docs/report.md). Only the rig's truth (and sim.delay) changes: the
 # controllers keep their nominal beliefs (NLC: Table A.1 model, V_b = V_t = 40 cm^3)
 # and the PID and LSFI keep their default gains, tuned on the nominal preset (not
