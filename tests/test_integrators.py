@@ -18,15 +18,21 @@ from ehbench.rig.signals import N_SIGNALS, Y_V, Y_X
 from ehbench.sim.evaluate import evaluate
 from ehbench.sim.simulate import simulate
 
-STEP = 3000.0  # [N], the nominal pulse
 # the issue's eight step metrics, application and removal; the two counts
 # (oscillation_count, chatter_rate_hz) are integers per window, not compared here
 CONTINUOUS = ("overshoot_pct", "rise_time_s", "settling_time_s", "steady_state_error_N",
               "peak_current_mA", "max_travel_mm", "iae_Ns", "rms_error_N")  # fmt: skip
-REL_TOL = 5e-3  # 0.5 %
-# metrics that sit near zero get an absolute floor of 0.5 % of the step, in their own unit
-ABS_FLOOR = {"overshoot_pct": 0.5, "steady_state_error_N": 5e-3 * STEP}
-TRACE_TOL = 2e-3 * STEP  # force traces within 0.2 % of the step [N]
+# Tolerances from the agreement observed on the nominal run (RK4, 10 substeps, against Radau
+# at rtol 1e-9), with a margin of 10 to 100; a run with substeps=1 (ten times coarser) must
+# fail each of them (the negative controls below).
+#   metrics: largest relative difference 3.5e-7 (peak_current_mA_down); substeps=1: 5e-4
+REL_TOL = 1e-5
+# metrics that sit at zero (removal overshoot 3e-13 points, removal steady-state error 8e-12 N)
+# get an absolute floor in their own unit: observed |difference| 7.6e-14 points and 9.5e-12 N
+ABS_FLOOR = {"overshoot_pct": 1e-12, "steady_state_error_N": 1e-9}
+TRACE_TOL = 5e-3  # [N]; max |F_rk4 - F_ref| observed 1.3e-4 N; substeps=1: 0.36 N
+CURRENT_TOL = 1e-5  # relative to max |i|; observed 3.1e-7; substeps=1: 1.0e-3
+DELAY_TOL = 1e-4  # [N]; delay 0.4, RK4 against Radau: observed 3.1e-6 N; 0.6 against 0.4: 4.4 N
 
 
 def _with_sim(case, **kw):
@@ -40,20 +46,42 @@ def reference_run(nominal_case):
     return evaluate(_with_sim(nominal_case, integrator="reference"))
 
 
-def test_rk4_metrics_match_the_reference_integrator(nominal_run, reference_run):
-    (traj, got), (ref_traj, want) = nominal_run, reference_run
-    assert traj.ok and ref_traj.ok
+def _metric_misses(got: dict, want: dict) -> list:
+    """(key, got, want) of every continuous metric outside REL_TOL (or its ABS_FLOOR)."""
+    misses = []
     for key in [k + s for s in ("", "_down") for k in CONTINUOUS]:
         tol = max(REL_TOL * abs(want[key]), ABS_FLOOR.get(key.removesuffix("_down"), 0.0))
         assert math.isfinite(got[key]) and math.isfinite(want[key]), key
-        assert abs(got[key] - want[key]) <= tol, (key, got[key], want[key])
+        if not abs(got[key] - want[key]) <= tol:
+            misses.append((key, got[key], want[key]))
+    return misses
 
 
-def test_rk4_force_trace_matches_the_reference_integrator(nominal_run, reference_run):
-    traj, ref_traj = nominal_run[0], reference_run[0]
+@pytest.fixture(scope="module")
+def coarse_run(nominal_case):
+    """The negative control: the nominal run with substeps=1 (h = Ts = 1 ms)."""
+    return evaluate(_with_sim(nominal_case, substeps=1))
+
+
+def test_rk4_metrics_match_the_reference_integrator(nominal_run, reference_run, coarse_run):
+    (traj, got), (ref_traj, want) = nominal_run, reference_run
+    assert traj.ok and ref_traj.ok and coarse_run[0].ok
+    assert _metric_misses(got, want) == []
+    assert len(_metric_misses(coarse_run[1], want)) >= 4  # observed: 11 of 16 miss
+
+
+def _trace_deviation(traj, ref_traj) -> tuple[float, float]:
+    """(max |F - F_ref| [N], max |i - i_ref| / max |i_ref| [-])."""
     assert traj.data.shape == ref_traj.data.shape
-    assert np.max(np.abs(traj["F"] - ref_traj["F"])) <= TRACE_TOL
-    assert np.max(np.abs(traj["i"] - ref_traj["i"])) <= 2e-3 * np.max(np.abs(ref_traj["i"]))
+    d_i = np.max(np.abs(traj["i"] - ref_traj["i"])) / np.max(np.abs(ref_traj["i"]))
+    return float(np.max(np.abs(traj["F"] - ref_traj["F"]))), float(d_i)
+
+
+def test_rk4_force_trace_matches_the_reference_integrator(nominal_run, reference_run, coarse_run):
+    d_f, d_i = _trace_deviation(nominal_run[0], reference_run[0])
+    assert d_f <= TRACE_TOL and d_i <= CURRENT_TOL, (d_f, d_i)
+    d_f, d_i = _trace_deviation(coarse_run[0], reference_run[0])
+    assert d_f > TRACE_TOL and d_i > CURRENT_TOL, (d_f, d_i)  # substeps=1 is caught
 
 
 def test_rk4_converges_at_fourth_order(nominal_case):
@@ -124,12 +152,13 @@ def test_unfiltered_and_true_velocity_paths():
 def test_fractional_delay_rk4_matches_the_reference_integrator(nominal_case):
     """delay = 0.4: the previous command holds for 0.4 Ts, the new one for the rest. The compiled
     split (_advance) and the scipy loop's split (_segments) are separate code; they must agree
-    like the undelayed runs do (0.2 % of the step), and differ from delay 0 and delay 1."""
+    to DELAY_TOL, and RK4 at delay 0.6 (a wrong split) misses the reference at 0.4."""
     short = dict(duration=0.25)
     rk4 = simulate(_with_sim(nominal_case, delay=0.4, **short))
     ref = simulate(_with_sim(nominal_case, delay=0.4, integrator="reference", **short))
-    step = 3000.0
-    assert np.max(np.abs(rk4["F"] - ref["F"])) < 2e-3 * step
+    assert np.max(np.abs(rk4["F"] - ref["F"])) < DELAY_TOL
+    wrong = simulate(_with_sim(nominal_case, delay=0.6, **short))
+    assert np.max(np.abs(wrong["F"] - ref["F"])) > DELAY_TOL  # the negative control
     np.testing.assert_array_equal(rk4["i"][1:], rk4["i_cmd"][:-1])  # in force at t_k: previous
     for d in (0.0, 1.0):
         other = simulate(_with_sim(nominal_case, delay=d, **short))

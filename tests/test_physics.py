@@ -1,5 +1,6 @@
 """Closed-loop physics against independent results: the NLC's error dynamics (Eq 21), the oil
-volume balance of each chamber (Eqs 1-2), steady-state offsets, and the stop conditions."""
+volume terms of Eqs (1)-(2) (V(x_p), areas, beta; the balance of independently computed
+flows is tests/test_oil_balance.py), steady-state offsets, and the stop conditions."""
 
 from __future__ import annotations
 
@@ -72,7 +73,7 @@ def test_exp_check_detects_a_gain_error(matched_model):
     assert dev > EXP_TOL
 
 
-# --- Eqs (1)-(2): oil volume balance of each chamber ------------------------------------------
+# --- Eqs (1)-(2): the volume terms against the kernel's carried inflow ----------------------
 
 BALANCE_TOL = 1e-7  # relative to max |Q|; trapezoid error at h = 0.1 ms measured near 3e-10
 
@@ -103,8 +104,11 @@ def test_replay_reproduces_the_compiled_loop(nominal_case, nominal_run):
     np.testing.assert_array_equal(X[:, m.X_PB], traj["p_b"])
 
 
-def test_oil_volume_balance_of_each_chamber(nominal_case, nominal_run):
-    """Eq (1) integrates to Q_b(t) = A_b (x_p(t) - x_p(0)) + (1/beta) int V_b(x_p) dp_b, where
+def test_carried_inflow_matches_the_volume_terms(nominal_case, nominal_run):
+    """Not a flow balance: Q_b is the kernel's own inflow variable, the one its dp_b/dt uses,
+    so this holds for any error in the valve or leakage flows (tests/test_oil_balance.py
+    checks those); it checks V(x_p), the areas and beta_e. Eq (1) integrates to
+    Q_b(t) = A_b (x_p(t) - x_p(0)) + (1/beta) int V_b(x_p) dp_b, where
     Q_b is the accumulated net inflow (valve, internal and external leakage) carried in the
     state; Eq (2) to Q_t(t) = -A_t (x_p(t) - x_p(0)) + (1/beta) int V_t(x_p) dp_t. The
     integrals are taken along the substep trajectory; the residual is checked at every
