@@ -109,3 +109,32 @@ def test_variants_stay_in_range_and_centred_on_the_preset(gen):
     with pytest.raises(ValueError, match="no value tried is the preset's"):
         gen.variants([dataclasses.replace(ax, values=ax.values[:2])])
     assert [v.name for v in gen.variants([ax])] == ["nominal", "Ks_1MN", "Ks_3MN"]
+
+
+def _axis_ids() -> list[str]:
+    spec = importlib.util.spec_from_file_location("_mc", EXPERIMENTS / "make_calibration.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return [ax.keys[0] for ax in mod.AXES]
+
+
+@pytest.mark.parametrize("key", _axis_ids())
+def test_every_axis_stays_in_its_stated_range(gen, key):
+    """Each axis (not only the first): its values lie in [lo, hi] (SI), one is the preset's,
+    and a value 1 % of the span beyond either end is refused (the bool switch has no beyond)."""
+    (ax,) = [a for a in gen.AXES if a.keys[0] == key]
+    assert ax.lo < ax.hi
+    si = [gen._si(v, ax.unit) for _, v in ax.values]
+    slack = 1e-12 * max(abs(ax.lo), abs(ax.hi))  # unit conversion rounding (30 cm^3 -> 3e-5)
+    assert all(ax.lo - slack <= s <= ax.hi + slack for s in si), (key, si, ax.lo, ax.hi)
+    names = [v.name for v in gen.variants([ax])]
+    assert names[0] == "nominal" and len(names) == len(ax.values)  # the preset's is skipped
+    if ax.unit == "bool":
+        return
+    span = ax.hi - ax.lo
+    for beyond in (ax.hi + 0.01 * span, ax.lo - 0.01 * span):
+        bad = dataclasses.replace(ax, values=(*ax.values, ("beyond", beyond)))
+        with pytest.raises(ValueError, match="outside"):
+            gen.variants([bad])

@@ -54,7 +54,23 @@ def test_registry_builds_every_sample():
         ref = cls(**SAMPLES[name])
         F, dF = ref.evaluate(T_GRID)
         assert F.shape == dF.shape == T_GRID.shape
-        assert ref.initial_force() == pytest.approx(float(ref.evaluate(np.zeros(1))[0][0]))
+        assert ref.initial_force() == pytest.approx(INITIAL_FORCE[name], rel=1e-12, abs=1e-9)
+
+
+def _s0(t0: float, T: float = 0.02) -> float:
+    """The unit tanh step (1 + tanh((0 - t0)/T))/2 at t = 0 [-]."""
+    return 0.5 * (1.0 + math.tanh(-t0 / T))
+
+
+#: F_d(0) [N] of each sample, written from the formulas of docs/reference.md, not the code.
+INITIAL_FORCE = {
+    "smooth_step": 200.0 + 3000.0 * _s0(0.1),
+    "tanh": 1700.0 + 1500.0 * math.tanh(-0.1 / 0.02),
+    "pulse": 200.0 + 3000.0 * (_s0(0.1) - _s0(0.4)),
+    "sine": 1000.0 + 500.0 * math.sin(0.3),  # held at offset + amplitude sin(phase) before t0
+    "chirp": 1000.0,  # phase 0 before t0
+    "blocks": 2000.0 * _s0(0.1) - 1500.0 * _s0(0.25) + 2500.0 * _s0(0.4),
+}
 
 
 @pytest.mark.parametrize("name", sorted(SAMPLES))

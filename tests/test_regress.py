@@ -370,7 +370,17 @@ def test_history_lines_and_trend_figure(tmp_path: Path) -> None:
     assert any(line.get_color() == "red" for line in fig.axes[0].lines)  # the failed night
     fig.savefig(tmp_path / "t.png")
     assert (tmp_path / "t.png").stat().st_size > 10_000
-    trend_figure([_entry(1, True, math.nan)])  # one line, all NaN: still draws
+    # one line, all NaN: still draws every panel, with the NaN kept (not dropped or zeroed);
+    # a NaN overshoot against the baseline's 5 % is a regression, so that night is crossed
+    night = _entry(1, True, math.nan)
+    assert night["regression"]["passed"] is False
+    one = trend_figure([night])
+    assert len(one.axes) == 7 + 1
+    assert one.axes[0].get_title() == "nominal NLC: overshoot"
+    (y,) = one.axes[0].lines[0].get_ydata()
+    assert math.isnan(y)
+    assert any(line.get_color() == "red" for line in one.axes[0].lines)
+    assert one.get_suptitle() == "nightly history: 1 runs, 2026-01-01T03:00:00Z"
 
 
 def test_history_bad_line_names_it(tmp_path: Path) -> None:

@@ -363,9 +363,11 @@ def test_tables(tmp_path, smoke):
     assert "### ko" in md and "### beta_e" in md and "| ko: k_o=500 |" in md
     assert sum(status_counts(records).values()) == len(cases)
     assert read_table(out, "beta_e")[0].label == "beta_e: beta_e=x0.75"
-    assert [r.metrics for r in read_table(out) if r.run_id == cases[0].run_id][0] == records[
-        0
-    ].metrics
+    # the study filter returns the file's rows of that study, in file order (the stored
+    # metrics themselves are compared with the runs in test_metrics_status_and_case_are_stored)
+    beta = [c.run_id for c in cases if c.study == "beta_e"]
+    assert len(beta) >= 2 and len(beta) < len(cases)
+    assert [r.run_id for r in read_table(out, "beta_e")] == beta
     assert CHANNELS[0] == "t"
 
 

@@ -154,8 +154,19 @@ def test_the_margins_reject_a_hotter_pid(case, tuned):
     assert not ev.feasible(c)
 
 
-def test_tuning_improves_on_the_best_grid_shape(tuned):
-    assert tuned.evaluation.itae <= tuned.grid_best.evaluation.itae
+def test_the_search_moves_beyond_the_best_grid_shape(case, tuned):
+    """Nelder-Mead's result is never worse than its start vertex by construction; checked
+    here is that the search did something: the tuned PID's ITAE and the grid best's, each
+    recomputed by an ordinary run, differ by more than 1 % (observed 3.7 %: 0.618 against
+    0.642) in favour of the tuned one."""
+    from ehbench.tune.pid import base_pid, gain_unit, pid_of
+
+    g, s = tuned.grid_best, tuned.settings
+    base = base_pid(case)
+    kp0 = gain_unit(base.model, case.reference, s.k_ref)
+    grid_itae = itae(evaluate(_with(case, pid_of(base, g.gain * kp0, g.log_ti, g.log_td)))[0])
+    assert grid_itae == pytest.approx(g.evaluation.itae, rel=1e-12)
+    assert itae(evaluate(_with(case, tuned.params))[0]) < 0.99 * grid_itae
     assert tuned.converged
 
 
