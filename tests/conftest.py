@@ -1,11 +1,15 @@
-"""Shared fixtures: the nominal case and its run, and a controller model equal to a rig."""
+"""Shared fixtures: the nominal case and its run, a controller model equal to a rig; the
+hypothesis profile."""
 
 from __future__ import annotations
 
+import os
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 from ehbench.control.model import PlantModel
 from ehbench.rig.params import RigParams
@@ -44,3 +48,17 @@ def nominal_run(nominal_case: Case):
     from ehbench.sim.evaluate import evaluate
 
     return evaluate(nominal_case)
+
+
+# --- hypothesis: reproducible, and nothing written into the repository ------------------------
+# "ci" (the default, and what CI=... selects): derandomised examples (the same every run) and
+# no example database. Hypothesis also caches the constants of the source files it reads in
+# its storage directory (.hypothesis/ under the working directory): pointed at the temp dir,
+# so no .hypothesis/ appears in the repository. HYPOTHESIS_PROFILE=explore draws random
+# examples, still without a database, for a local hunt.
+os.environ.setdefault(
+    "HYPOTHESIS_STORAGE_DIRECTORY", str(Path(tempfile.gettempdir()) / "ehbench-hypothesis")
+)
+settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
+settings.register_profile("explore", derandomize=False, database=None, max_examples=500)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))

@@ -1,7 +1,8 @@
 """Backends (ehbench.study.backends): a dask cluster of two worker processes gives bitwise the
 metrics and traces of loky for the same study (seeded sensor noise on, a Monte Carlo group
 included), with a scheduler address and with the runner's own local cluster; option errors,
-dask not installed, no scheduler and workers with other code are one-line errors."""
+no scheduler and workers with other code are one-line errors. Without dask the module is
+skipped; the dask-missing error is tests/test_no_dask.py, which runs either way."""
 
 from __future__ import annotations
 
@@ -10,9 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
-from ehbench.cli import app
 from ehbench.store import provenance, read_table, read_trajectory
 from ehbench.study import backends
 from ehbench.study.backends import BackendError, DaskPool, check
@@ -123,23 +122,6 @@ def test_option_errors():
     with pytest.raises(BackendError, match=r"^--scheduler tcp://h:1: needs --backend dask$"):
         check("loky", "tcp://h:1")
     check("dask", "tcp://h:1")  # dask is installed here
-
-
-def test_dask_not_installed_is_one_line_and_exit_2(monkeypatch, tmp_path):
-    monkeypatch.setitem(sys.modules, "dask.distributed", None)  # import raises ImportError
-    with pytest.raises(BackendError, match=r"dask\.distributed is not installed"):
-        check("dask")
-    path = tmp_path / "b.yaml"
-    path.write_text(SPEC)
-    res = CliRunner().invoke(
-        app, ["run", str(path), "-o", str(tmp_path / "b.h5"), "--backend", "dask"]
-    )
-    assert res.exit_code == 2, res.output
-    assert res.stderr.splitlines() == [
-        "ehbench: error: --backend dask: dask.distributed is not installed "
-        "(pip install 'ehbench[dask]')"
-    ]
-    assert not (tmp_path / "b.h5").exists()
 
 
 @pytest.mark.parametrize("backend", ["dask", "loky"])
