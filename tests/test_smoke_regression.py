@@ -10,17 +10,24 @@ five-case smoke study (0.45 s simulated each, about a second per study)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 import yaml
+from scipy.integrate import quad
+from scipy.optimize import brentq
 from typer.testing import CliRunner
 
 from ehbench.cli import app
+from ehbench.rig.presets import ideal, paper
+from ehbench.sim.evaluate import evaluate
 from ehbench.sim.metrics import ALL_METRIC_KEYS
+from ehbench.study.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "experiments" / "smoke.yaml"
@@ -167,3 +174,82 @@ def test_missing_runs_fail_and_new_runs_are_listed(smoke: Path, fresh: Path,
     # and the update says so
     result = _cli("baseline", "update", smoke, "--baseline", small)
     assert result.stdout.count("\n  added ") == 2, result.stdout
+
+
+# --- the analytic anchor of the smoke runs: the ideal rig under the NLC tracks exactly -------
+# With the ideal rig (preset ideal: matched ports, no spool lag, constant supply, exact
+# velocity), a controller model equal to the rig and the feed-forward ff = 1, Eqs (15)-(22)
+# give de/dt = -k_o e from e(0) = 0: the force *is* the reference, so its 10-90 % rise time is
+# the reference's own 2 atanh(0.8) T (43.94 ms). Sampled at 0.1 ms the residual is O(Ts):
+# observed rise -7e-4 relative (tolerance 1 %: 14x) and a lag of 3.9e-6 s = 0.039 Ts
+# (tolerance 0.5 Ts: 13x). Without the feed-forward (ff = 0) de/dt = -k_o e - dF_d/dt, so the
+# force is F_d through 1/(1 + s/k_o) and its 50 % crossing lags by the tau_50 of that filter on
+# the tanh step, computed below by quadrature (1.3295 ms at k_o = 750 1/s, T = 20 ms);
+# observed lag(ff=0) - lag(ff=1) agrees to 3e-5 relative (tolerance 1e-3: 30x).
+ANCHOR_TS = 1e-4  # [s]
+RISE_TOL = 0.01
+LAG_TOL = 0.5 * ANCHOR_TS  # [s]
+TAU50_TOL = 1e-3
+
+
+def _anchor_case(matched_model, rig=None, ff: float = 1.0):
+    base = load_spec(SMOKE).base
+    rig = ideal() if rig is None else rig
+    ctl = dataclasses.replace(base.controller, model=matched_model(rig), ff=ff)
+    sim = dataclasses.replace(base.sim, Ts=ANCHOR_TS, substeps=2)
+    return dataclasses.replace(base, rig=rig, controller=ctl, sim=sim)
+
+
+def _tau50(k_o: float, T: float) -> float:
+    """Time [s] by which 1/(1 + s/k_o) delays the 50 % crossing of (1 + tanh(t/T))/2."""
+
+    def y(t: float) -> float:
+        def f(tau: float) -> float:
+            return k_o * math.exp(-k_o * tau) * 0.5 * (1.0 + math.tanh((t - tau) / T))
+
+        return quad(f, 0.0, 60.0 / k_o, limit=200)[0]
+
+    return brentq(lambda t: y(t) - 0.5, 0.0, 10.0 / k_o, xtol=1e-12)
+
+
+def test_ideal_nlc_rise_time_is_the_reference_rise_time(matched_model) -> None:
+    case = _anchor_case(matched_model)
+    traj, m = evaluate(case)
+    assert traj.ok
+    rise = 2.0 * math.atanh(0.8) * case.reference.T
+    for sfx in ("", "_down"):
+        assert m["rise_time_s" + sfx] == pytest.approx(rise, rel=RISE_TOL), sfx
+        assert abs(m["lag_s" + sfx]) < LAG_TOL, sfx
+    # the negative control: the paper rig (spool lag, hoses, unmatched ports) misses by ~9 %
+    paper_case = _anchor_case(matched_model, rig=paper())
+    _, mp = evaluate(paper_case)
+    assert abs(mp["rise_time_s"] - rise) > RISE_TOL * rise
+
+
+def test_ideal_nlc_without_feed_forward_lags_by_the_first_order_filter(matched_model) -> None:
+    with_ff = evaluate(_anchor_case(matched_model))[1]
+    case = _anchor_case(matched_model, ff=0.0)
+    traj, m = evaluate(case)
+    assert traj.ok
+    tau = _tau50(case.controller.k_o, case.reference.T)
+    for sfx in ("", "_down"):
+        lag = m["lag_s" + sfx] - with_ff["lag_s" + sfx]
+        assert lag == pytest.approx(tau, rel=TAU50_TOL), sfx
+        # the negative control: the plain 1/k_o misses tau_50 by 0.3 %
+        assert abs(1.0 / case.controller.k_o - tau) > TAU50_TOL * tau
+
+
+def test_committed_baseline_reference_rise_is_the_analytic_one() -> None:
+    """The golden file's ref_rise_time_s is 2 atanh(0.8) T up to the interpolation on the 1 ms
+    grid (observed 4.8e-5 relative; tolerance 5e-4: 10x), and the paper rig's NLC rises
+    faster than the reference in every run (7 to 14 % observed), unlike the ideal anchor."""
+    runs = json.loads(COMMITTED.read_text())["runs"]
+    T = yaml.safe_load(SMOKE.read_text())["reference"]["T"]
+    assert T == "0.02 s"
+    rise = 2.0 * math.atanh(0.8) * 0.02
+    assert len(runs) == 5
+    for rid, run in runs.items():
+        m = run["metrics"]
+        for sfx in ("", "_down"):
+            assert m["ref_rise_time_s" + sfx] == pytest.approx(rise, rel=5e-4), rid
+        assert m["rise_time_s"] < (1.0 - RISE_TOL) * rise, rid
