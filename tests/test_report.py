@@ -396,9 +396,27 @@ def test_sensitivity_figure_with_gaps_and_outliers():
 
 
 def test_colours_fixed_per_controller_and_grid_index():
-    assert fg.controller_colour("nlc") == fg.CONTROLLER_COLOURS["nlc"]
-    assert fg.controller_colour("other") == fg.controller_colour("other")
-    assert fg.grid_colours(5) == fg.grid_colours(5) and len(set(fg.grid_colours(5))) == 5
+    """The same colours in every figure and every process: pinned for the paper's three
+    controllers, a name-derived (not hash()-derived, which Python salts per process) colour
+    for other kinds, and grid colours by index; checked against a fresh interpreter."""
+    import subprocess
+    import sys
+
+    assert [fg.controller_colour(k) for k in ("nlc", "pid", "lsfi")] == [
+        "#1f77b4", "#d62728", "#2ca02c"
+    ]  # fmt: skip
+    assert fg.controller_colour("other") in fg.OTHER_COLOURS
+    grid = fg.grid_colours(5)
+    assert len(set(grid)) == 5 and fg.grid_colours(3) != grid[:3]  # spread over the map
+    code = (
+        "from ehbench.report import figures as fg; "
+        "print(fg.controller_colour('other'), fg.controller_colour('x_y'), *fg.grid_colours(5))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True,
+        env={**os.environ, "PYTHONHASHSEED": "12345"},
+    ).stdout.split()  # fmt: skip
+    assert out == [fg.controller_colour("other"), fg.controller_colour("x_y"), *grid]
 
 
 def test_save_is_reproducible(tmp_path):
