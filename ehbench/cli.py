@@ -143,17 +143,24 @@ def tune(
 # --- studies: validate, run, analyse, metrics, show (ehbench.study, ehbench.console) ---
 
 
+MaxCasesOpt = Annotated[
+    int,
+    typer.Option("--max-cases", min=1, help="Refuse a study that expands to more cases than this."),
+]
+
+
 @app.command()
 def validate(
     spec: Annotated[Path, typer.Argument(help="Study spec (YAML).")],
     set_: SetOpt = None,
+    max_cases: MaxCasesOpt = 1_000_000,
 ) -> None:
     """Check a spec strictly and list its cases: how many, and a table of them."""
     from ehbench.console import print_cases
     from ehbench.study.groups import expand
     from ehbench.study.spec import load_spec
 
-    loaded = load_spec(spec, set_ or [])
+    loaded = load_spec(spec, set_ or [], max_cases)
     print_cases(loaded, expand(loaded))
 
 
@@ -210,21 +217,26 @@ def run(
     commit_every: CommitOpt = 120.0,
     backend: Annotated[str, typer.Option("--backend", help="loky (this machine) | dask.")] = "loky",
     scheduler: SchedulerOpt = "",
+    max_cases: MaxCasesOpt = 1_000_000,
 ) -> None:
     """Run a study: every case not yet in the results file, on all cores; resumable."""
     import signal
 
     from ehbench.console import RichProgress, print_summary
     from ehbench.store import TraceOptions
+    from ehbench.store.layout import check_writable
     from ehbench.study.backends import check
+    from ehbench.study.groups import check_size
     from ehbench.study.runner import RunOptions, run_study
     from ehbench.study.spec import load_spec
 
-    loaded = load_spec(spec, set_ or [])
+    loaded = load_spec(spec, set_ or [], max_cases)
+    check_size(loaded)  # before the output is touched
     trace_opts = TraceOptions(traces, channels, float32)  # ValueError: reported (also=)
     opts = RunOptions(jobs, force, fail_fast, trace_opts, chunk, commit_every, backend, scheduler)
     check(backend, scheduler)
     target = out if out is not None else Path("results") / f"{loaded.name}.h5"
+    check_writable(target, "-o" if out is not None else "output")
 
     def _interrupt(*_: Any) -> None:
         raise KeyboardInterrupt

@@ -145,6 +145,13 @@ def print_show(path: Path) -> None:
     verdict."""
     from rich.table import Table
 
+    pending = store.pending_runs(path)
+    if not path.exists() and store.Journal.path_for(path).exists():
+        _console().print(
+            f"{path}: no committed results yet; {pending} finished runs wait in "
+            f"{path.name}.journal (an interrupted run); `ehbench run` again commits them"
+        )
+        return
     prov = store.provenance(path)
     records = store.read_table(path)
     counts = store.status_counts(records)
@@ -168,7 +175,6 @@ def print_show(path: Path) -> None:
     holder = store.lock_holder(path)
     if holder:
         con.print(f"[yellow]a run is in progress ({holder}); this is its last commit[/]")
-    pending = store.pending_runs(path)
     if pending and not holder:
         con.print(
             f"[yellow]{pending} finished runs wait in {path.name}.journal "

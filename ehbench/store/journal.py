@@ -134,7 +134,8 @@ class Journal:
 
 def _write_header(path: Path, header: dict[str, Any]) -> None:
     """A journal holding only its header, put in place atomically."""
-    with replace_atomically(path, beside(path, ".new")) as tmp, open(tmp, "wb") as fh:
+    new = beside(path, ".new")
+    with replace_atomically(path, new, record=False) as tmp, open(tmp, "wb") as fh:
         fh.write(_frame(json.dumps(header).encode(), b""))
 
 

@@ -19,6 +19,7 @@ Layout (``docs/results-format.md``)::
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
@@ -59,6 +60,23 @@ def journal_path(out: Path) -> Path:
 
 def lock_path(out: Path) -> Path:
     return beside(out, ".lock")
+
+
+def check_writable(out: Path, what: str = "output") -> None:
+    """ResultsError, before anything is written, if ``out`` cannot become a results file: it
+    is a directory, a parent on its path is a regular file, or the nearest existing parent
+    directory is not writable (permissions, a read-only file system, an immutable directory:
+    ``os.access``, which also holds for root)."""
+    out = Path(out)
+    if out.is_dir():
+        raise ResultsError(f"{what} {out}: is a directory, expected a results file (.h5)")
+    probe = out.parent
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if not probe.is_dir():
+        raise ResultsError(f"{what} {out}: {probe} is a file, not a directory")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise ResultsError(f"{what} {out}: cannot write in {probe} (no write permission)")
 
 
 def as_str(value: Any) -> str:

@@ -11,44 +11,83 @@ from typing import Any
 import h5py
 import numpy as np
 
-from ehbench.store.layout import FORMAT, FORMAT_VERSION, ResultsError, as_str
+from ehbench.store.checksum import check_heaps, verify
+from ehbench.store.journal import pending_runs
+from ehbench.store.layout import FORMAT, FORMAT_VERSION, ResultsError, as_str, journal_path
 from ehbench.store.records import RunRecord, derived_verdict
 
 
 def open_results(path: str | Path) -> h5py.File:
-    """The results file, read-only; ResultsError if it is missing or not an ehbench file."""
+    """The results file, read-only; ResultsError if it is missing, not an ehbench file, or
+    damaged (its checksum sidecar, :mod:`ehbench.store.checksum`, is checked first)."""
     p = Path(path)
+    if p.is_dir():
+        raise ResultsError(f"{p}: is a directory, expected a results file (.h5)")
     if not p.is_file():
-        raise ResultsError(f"{p}: no such results file")
+        raise ResultsError(_missing(p))
+    if not verify(p):  # no checksum sidecar: at least no heap that hangs libhdf5
+        check_heaps(p)
     try:
         f = h5py.File(p, "r")
     except OSError as exc:
         raise ResultsError(f"{p}: cannot read it as HDF5 ({exc})") from None
-    if f.attrs.get("format") != FORMAT:
+    try:
+        fmt, version = f.attrs.get("format"), int(f.attrs.get("format_version", 0))
+    except (OSError, TypeError, ValueError) as exc:
+        f.close()
+        raise ResultsError(f"damaged results file {p}: cannot read its root attributes "
+                           f"({exc})") from None  # fmt: skip
+    if fmt != FORMAT:
         f.close()
         raise ResultsError(f"{p}: not an ehbench results file")
-    if int(f.attrs.get("format_version", 0)) > FORMAT_VERSION:
+    if version > FORMAT_VERSION:
         f.close()
         raise ResultsError(
-            f"{p}: results format {f.attrs['format_version']} is newer than "
-            f"this ehbench reads ({FORMAT_VERSION})"
+            f"{p}: results format {version} is newer than this ehbench reads ({FORMAT_VERSION})"
         )
     return f
 
 
+def _missing(p: Path) -> str:
+    """'no such results file', or how many finished runs wait in its journal."""
+    if not journal_path(p).exists():
+        return f"{p}: no such results file"
+    n = pending_runs(p)
+    return (
+        f"{p}: no results file yet; {n} finished runs wait in its journal "
+        f"{journal_path(p).name} (an interrupted run): `ehbench run` again commits them"
+    )
+
+
 @contextlib.contextmanager
 def opened(source: str | Path | h5py.File) -> Iterator[h5py.File]:
-    """The file itself if it is open, else :func:`open_results` closed after the block."""
+    """The file itself if it is open, else :func:`open_results` closed after the block; an
+    HDF5 read that fails inside the block (a damaged file) is a ResultsError naming it."""
     if isinstance(source, h5py.File):
         yield source
         return
     with open_results(source) as f:
-        yield f
+        try:
+            yield f
+        except OSError as exc:
+            raise ResultsError(f"damaged results file {source}: {exc}") from None
+
+
+@contextlib.contextmanager
+def reading(f: h5py.File, what: str) -> Iterator[None]:
+    """An HDF5 read of ``what`` (a group, dataset or run) that fails is a ResultsError
+    ``damaged results file <path>: cannot read <what> (<HDF5's message>)``."""
+    try:
+        yield
+    except OSError as exc:
+        raise ResultsError(
+            f"damaged results file {f.filename}: cannot read {what} ({exc})"
+        ) from None
 
 
 def read_table(source: str | Path | h5py.File, study: str | None = None) -> list[RunRecord]:
     """Every listed case (in spec order) with its status and metrics; one study if given."""
-    with opened(source) as f:
+    with opened(source) as f, reading(f, "/index and /metrics"):
         index, metrics = f["index"][()], f["metrics"][()]
         keys = json.loads(f.attrs["metric_keys"])
     by_run = {as_str(r["run_id"]): r for r in metrics}
@@ -83,7 +122,7 @@ def read_table(source: str | Path | h5py.File, study: str | None = None) -> list
 
 def studies(source: str | Path | h5py.File) -> list[str]:
     """Study (group) names in the order of the spec."""
-    with opened(source) as f:
+    with opened(source) as f, reading(f, "/index"):
         names = [as_str(s) for s in f["index"]["study"]]
     return list(dict.fromkeys(names))
 
@@ -97,7 +136,7 @@ def _run(f: h5py.File, run_id: str) -> h5py.Group:
 def read_run(source: str | Path | h5py.File, run_id: str) -> dict[str, Any]:
     """status, verdict, message, metrics {key: value} and info (samples, Ts, kernel time,
     traces); the verdict of a run stored before verdicts is derived from its status."""
-    with opened(source) as f:
+    with opened(source) as f, reading(f, f"run {run_id}"):
         g = _run(f, run_id)
         keys = json.loads(f.attrs["metric_keys"])
         status = as_str(g.attrs["status"])
@@ -114,13 +153,13 @@ def read_run(source: str | Path | h5py.File, run_id: str) -> dict[str, Any]:
 
 def read_case(source: str | Path | h5py.File, run_id: str) -> dict[str, Any]:
     """The run's Case as the plain dict of ``Case.to_dict()`` (SI; the first listing's label)."""
-    with opened(source) as f:
+    with opened(source) as f, reading(f, f"run {run_id}"):
         return json.loads(_run(f, run_id).attrs["case"])
 
 
 def read_trajectory(source: str | Path | h5py.File, run_id: str) -> dict[str, np.ndarray]:
     """The stored channels of a run by name, with ``t`` [s] rebuilt as k Ts (SI)."""
-    with opened(source) as f:
+    with opened(source) as f, reading(f, f"the traces of run {run_id}"):
         g = _run(f, run_id)
         info = json.loads(g.attrs["info"])
         if info["traces"] is None:
@@ -133,7 +172,7 @@ def read_trajectory(source: str | Path | h5py.File, run_id: str) -> dict[str, np
 
 def provenance(source: str | Path | h5py.File) -> dict[str, Any]:
     """File-level provenance: the root attributes and the list of sessions."""
-    with opened(source) as f:
+    with opened(source) as f, reading(f, "the root attributes and /provenance"):
         attrs = {k: (v.item() if isinstance(v, np.generic) else v) for k, v in f.attrs.items()}
         attrs["sessions"] = json.loads(f["provenance"][()])
     for key in ("packages", "metric_keys", "spec_overrides"):

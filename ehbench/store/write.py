@@ -17,6 +17,7 @@ from h5py import h5a, h5d, h5g, h5p, h5s, h5t
 
 from ehbench.sim.metrics import ALL_METRIC_KEYS
 from ehbench.store.atomic import put_in_place
+from ehbench.store.checksum import verify
 from ehbench.store.journal import Journal
 from ehbench.store.layout import DEFLATE_LEVEL, LIBVER, as_str, beside
 from ehbench.store.records import Listing, PackedTrace, RunResult, derived_verdict, result_verdict
@@ -52,6 +53,7 @@ class Writer:
 
     def _open(self) -> h5py.File:
         if self.keep and self.out.exists():
+            verify(self.out)  # damage is not copied and blessed with a new checksum
             shutil.copyfile(self.out, self.tmp)
             f = h5py.File(self.tmp, "r+", libver=LIBVER)
         else:
@@ -87,7 +89,7 @@ class Writer:
             _write_tables(f, self.listings, self._rows, root, sessions)
             f.close()
             self._f = None
-            put_in_place(self.tmp, self.out)
+            put_in_place(self.tmp, self.out, record=True)  # and its checksum sidecar
         except BaseException:
             self.abort()
             raise

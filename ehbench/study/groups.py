@@ -43,12 +43,11 @@ from ehbench.study.keys import (
     nested,
     parse_set,
 )
-from ehbench.study.sampling import parse_sampled_group
-from ehbench.study.spec import Spec
+from ehbench.study.sampling import parse_sampled_group, sampled_count
+from ehbench.study.spec import MAX_CASES, Spec  # noqa: F401 - MAX_CASES: re-exported
 
 MODES = ("grid", "zip", "one_at_a_time")
 GROUP_KEYS = ("description", "mode", "vary", "set", "kind")
-MAX_CASES = 100_000  #: a spec expanding to more cases than this is refused
 BASE_STUDY = "base"  #: study name of the base case of a spec without groups
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.@-]*$")
 
@@ -175,6 +174,46 @@ def _check_zip(spec: Spec, path: str, axes: tuple[Axis, ...]) -> None:
 # --- expansion ------------------------------------------------------------------------
 
 
+def _raw_length(value: Any) -> int:
+    """Length of a raw ``vary`` value list (plain, ``{values: }`` or ``{scale: }``), else 0."""
+    if isinstance(value, dict) and len(value) == 1:
+        value = next(iter(value.values()))
+    return len(value) if isinstance(value, list) else 0
+
+
+def raw_count(body: Any) -> int:
+    """Cases a group will expand to, from its raw definition (nothing built or drawn): grid
+    product, zip length, one-at-a-time sum, or :func:`~ehbench.study.sampling.sampled_count`;
+    0 where the group is malformed (its parsing reports that)."""
+    if not isinstance(body, dict):
+        return 0
+    if body.get("kind", "grid") != "grid":
+        return sampled_count(body)
+    vary = body.get("vary")
+    sizes = [_raw_length(v) for v in vary.values()] if isinstance(vary, dict) else []
+    if not sizes:
+        return 1
+    mode = body.get("mode", "grid")
+    return math.prod(sizes) if mode == "grid" else max(sizes) if mode == "zip" else sum(sizes)
+
+
+def check_size(spec: Spec) -> int:
+    """The number of cases the spec's groups expand to, counted before anything is built;
+    SpecError naming the count and the limit (``spec.max_cases``) when it is larger."""
+    raw = spec.doc.get("groups")
+    if not isinstance(raw, dict):
+        return 1
+    sizes = {name: raw_count(body) for name, body in raw.items()}
+    total = sum(sizes.values())
+    if total > spec.max_cases:
+        name = max(sizes, key=lambda k: sizes[k])
+        raise spec.error(
+            "groups", f"expand to {total} cases, more than the limit of {spec.max_cases} "
+            f"(groups.{name}: {sizes[name]}; --max-cases N raises the limit)",
+        )  # fmt: skip
+    return total
+
+
 def count(group: Group) -> int:
     """Number of cases a group expands to."""
     sizes = [len(a.values) for a in group.axes]
@@ -200,14 +239,16 @@ def assignments(group: Group) -> list[tuple[tuple[Axis, int], ...]]:
 
 def expand(spec: Spec) -> list[StudyCase]:
     """Every listed case of the spec, group by group (the base case alone without groups)."""
+    check_size(spec)  # before any group is parsed: a sampled one draws its design
     groups = parse_groups(spec)
     blocks = parse_controllers(spec)
     if not groups:
         base = dataclasses.replace(spec.base, label=BASE_STUDY)
         return [StudyCase(BASE_STUDY, 0, BASE_STUDY, (), (), base, base.run_id())]
     total = sum(count(g) for g in groups)
-    if total > MAX_CASES:
-        raise spec.error("groups", f"expand to {total} cases, more than {MAX_CASES}")
+    if total > spec.max_cases:  # the raw count agrees; kept as the guard of record
+        raise spec.error("groups", f"expand to {total} cases, more than the limit of "
+                         f"{spec.max_cases} (--max-cases N raises it)")  # fmt: skip
     out: list[StudyCase] = []
     for group in groups:
         bases: dict[tuple, Case] = {}  # memo: structural values -> the group's base case

@@ -178,6 +178,22 @@ def sensitivity_matrix(design: Design) -> np.ndarray:
 # --- parsing -----------------------------------------------------------------------------
 
 
+def sampled_count(body: dict[str, Any]) -> int:
+    """Cases a sampled group will expand to, from its raw definition, without drawing it:
+    Monte Carlo n, Sobol N (D + 2) (N (2 D + 2) with second order), Morris r (D + 1);
+    0 where the group is malformed (its parsing reports that)."""
+    n = body.get("n")
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        return 0
+    if body.get("kind") == "monte_carlo":
+        return n
+    bounds = body.get("bounds")
+    d = len(bounds) if isinstance(bounds, dict) else 0
+    if body.get("method") == "morris":
+        return n * (d + 1)
+    return n * (2 * d + 2 if body.get("second_order") is True else d + 2)
+
+
 def parse_sampled_group(spec: Spec, name: str, body: dict[str, Any]) -> Group:
     """A ``monte_carlo`` or ``sensitivity`` group: validated, sampled, as a zip Group."""
     path = f"groups.{name}"

@@ -25,6 +25,7 @@ from ehbench.reference import REFERENCES
 from ehbench.rig.presets import PRESETS
 from ehbench.sim.case import Case, SimSettings
 
+MAX_CASES = 1_000_000  #: default limit of a study's expansion (``--max-cases`` raises it)
 TOP_KEYS = (
     "name", "description", "rig", "controller", "reference", "sim", "controllers", "groups",
 )  # fmt: skip
@@ -40,6 +41,7 @@ class Spec:
     base: Case = field(repr=False)
     overrides: tuple[str, ...] = ()
     lines: dict[str, int] = field(default_factory=dict, repr=False)
+    max_cases: int = MAX_CASES  #: expansion to more cases than this is refused
 
     def where(self, path: str) -> str:
         """' (line N)' for the YAML line of ``path`` (or its nearest parent), else ''."""
@@ -125,7 +127,7 @@ def model_from_file(ctl: dict[str, Any]) -> dict[str, Any]:
     src, key = rest.pop("from_file"), "controller.model.from_file"
     if not isinstance(src, str) or not Path(src).is_file():
         raise SpecError(f"{key}: {src!r} is not a file")
-    values = read_yaml(Path(src).read_text(), src)
+    values = read_yaml(read_text(Path(src), f"{key}: {src}"), src)
     unknown = sorted(set(values) - set(PlantModel.__dataclass_fields__))
     if unknown:
         raise SpecError(f"{key}: {src}: {unknown[0]!r} is not a controller model field")
@@ -199,6 +201,27 @@ def with_line(exc: SpecError, lines: dict[str, int]) -> SpecError:
     return SpecError(f"{exc} (line {line})") if line else exc
 
 
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"  #: the first 8 bytes of an HDF5 file
+
+
+def read_text(path: Path, what: str) -> str:
+    """The text of a YAML file; SpecError naming ``what`` (the path, or the key that gave it)
+    for a file that cannot be read, an HDF5 file or any other binary file."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise SpecError(f"{what}: cannot read it ({exc.strerror or exc})") from None
+    if data.startswith(HDF5_SIGNATURE):
+        raise SpecError(f"{what}: is an HDF5 file (a results file?), expected a YAML spec")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise SpecError(
+            f"{what}: is a binary file (byte 0x{data[exc.start]:02x} at offset {exc.start} is "
+            f"not UTF-8), expected a YAML spec"
+        ) from None
+
+
 def read_yaml(text: str, source: str) -> dict[str, Any]:
     try:
         doc = yaml.safe_load(text)
@@ -223,12 +246,16 @@ def _unshadowed(lines: dict[str, int], keys: list[str]) -> dict[str, int]:
     return {p: n for p, n in lines.items() if not hit(p)}
 
 
-def load_spec(path: str | Path, overrides: tuple[str, ...] | list[str] = ()) -> Spec:
-    """Read, override and validate a spec file."""
+def load_spec(
+    path: str | Path, overrides: tuple[str, ...] | list[str] = (), max_cases: int = MAX_CASES
+) -> Spec:
+    """Read, override and validate a spec file; its expansion is limited to ``max_cases``."""
     p = Path(path)
+    if p.is_dir():
+        raise SpecError(f"{path}: is a directory, expected a YAML spec file")
     if not p.is_file():
         raise SpecError(f"{path}: no such spec file")
-    text = p.read_text()
+    text = read_text(p, str(path))
     doc = read_yaml(text, str(path))  # freshly parsed: overrides may edit it in place
     parsed = [parse_override(item) for item in overrides]
     for key, value in parsed:
@@ -241,4 +268,5 @@ def load_spec(path: str | Path, overrides: tuple[str, ...] | list[str] = ()) -> 
         base = build_case(doc, label="base")
     except SpecError as exc:
         raise with_line(exc, lines) from None
-    return Spec(name=name, text=text, doc=doc, base=base, overrides=tuple(overrides), lines=lines)
+    return Spec(name=name, text=text, doc=doc, base=base, overrides=tuple(overrides),
+                lines=lines, max_cases=max_cases)  # fmt: skip
