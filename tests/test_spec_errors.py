@@ -6,12 +6,14 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
 
 from ehbench.cli import app
+from ehbench.core.strict import SpecError
 
 ROOT = Path(__file__).resolve().parents[1]
 NOMINAL = ROOT / "experiments" / "nominal.yaml"
@@ -128,3 +130,65 @@ def test_console_script_reports_a_bad_override():
     assert len(proc.stderr.splitlines()) == 1
     assert proc.stderr.startswith("ehbench: error: rig.actuator.V_bb: unknown key")
     assert "Traceback" not in proc.stderr
+
+
+# --- size guard and unreadable specs (issue 16) ---------------------------------------------
+
+
+def test_binary_and_hdf5_specs_and_directories(tmp_path):
+    (tmp_path / "b.yaml").write_bytes(b"name: x\n\xff\xfe")
+    (tmp_path / "r.h5").write_bytes(b"\x89HDF\r\n\x1a\n" + bytes(100))
+    (tmp_path / "d").mkdir()
+    for name, rest, part in [
+        ("b.yaml", ": is a binary file", "(byte 0xff at offset 8 is not UTF-8)"),
+        ("r.h5", ": is an HDF5 file", "expected a YAML spec"),
+        ("d", ": is a directory", "expected a YAML spec file"),
+    ]:
+        path = str(tmp_path / name)
+        _assert_one_line_error(_invoke(["validate", path]), path + rest, part)
+
+
+SIZED = [  # (groups, expected count): the raw count agrees with the expansion
+    ("  g: {vary: {controller.k_o: [1, 2, 3], sim.substeps: [1, 2]}}\n", 6),
+    ("  g: {mode: zip, vary: {controller.k_o: [1, 2, 3], sim.substeps: [1, 2, 3]}}\n", 3),
+    ("  g: {mode: one_at_a_time, vary: {controller.k_o: [1, 2, 3], sim.substeps: [1, 2]}}\n", 5),
+    ("  g: {vary: {controller.model.beta_e: {scale: [0.9, 1.1]}}}\n  h: {}\n", 3),
+    ("  m: {kind: monte_carlo, n: 7, seed: 1, sample: "
+     "{controller.k_o: {dist: uniform, low: 500, high: 1000}}}\n", 7),
+    ("  s: {kind: sensitivity, method: sobol, n: 4, seed: 1, bounds: "
+     "{controller.k_o: [500, 1000], sim.Ts: [1 ms, 2 ms]}}\n", 4 * (2 + 2)),
+    ("  s: {kind: sensitivity, method: sobol, n: 4, seed: 1, second_order: true, bounds: "
+     "{controller.k_o: [500, 1000], sim.Ts: [1 ms, 2 ms]}}\n", 4 * (2 * 2 + 2)),
+    ("  s: {kind: sensitivity, method: morris, n: 3, seed: 1, bounds: "
+     "{controller.k_o: [500, 1000], sim.Ts: [1 ms, 2 ms]}}\n", 3 * (2 + 1)),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("groups", "n"), SIZED, ids=[f"n{n}" for _, n in SIZED])
+def test_the_size_guard_counts_what_expansion_builds(tmp_path, groups, n):
+    from ehbench.study.groups import check_size, expand
+    from ehbench.study.spec import load_spec
+
+    path = _spec_file(tmp_path, NOMINAL.read_text().split("groups:")[0] + "groups:\n" + groups)
+    spec = load_spec(path)
+    assert check_size(spec) == n == len(expand(spec))
+    tight = load_spec(path, max_cases=n - 1)
+    with pytest.raises(SpecError, match=rf"^groups: expand to {n} cases, more than the limit "
+                       rf"of {n - 1} \("):  # fmt: skip
+        expand(tight)
+    assert len(expand(load_spec(path, max_cases=n))) == n  # at the limit: allowed
+
+
+def test_max_cases_on_the_command_line(tmp_path):
+    big = ", ".join(["1"] * 1001)
+    text = NOMINAL.read_text().split("groups:")[0]
+    path = _spec_file(tmp_path, text + f"groups:\n  g:\n    vary:\n      controller.k_o: [{big}]\n"
+                      f"      sim.substeps: [{big}]\n")  # fmt: skip
+    t0 = time.perf_counter()
+    res = _invoke(["validate", str(path)])
+    assert time.perf_counter() - t0 < 10.0  # refused before 1e6 cases are built
+    _assert_one_line_error(res, "groups: expand to 1002001 cases, more than the limit of "
+                           "1000000", "--max-cases N raises the limit")  # fmt: skip
+    res = _invoke(["validate", str(path), "--max-cases", "1000"])
+    _assert_one_line_error(res, "groups: expand to 1002001 cases, more than the limit of 1000 ",
+                           "")  # fmt: skip

@@ -483,3 +483,128 @@ def test_a_journal_written_before_verdicts_still_recovers(tmp_path):
     rec.remove()
     assert [r.verdict for r in read_table(out)] == ["n/a", "unstable", "error"]
     assert [r.metrics["iae_Ns"] for r in read_table(out)] == [0.0, 1.0, 2.0]
+
+
+# --- checksums of committed files (issue 16) ------------------------------------------------
+
+
+def test_a_commit_records_a_checksum_that_readers_verify(tmp_path, smoke):
+    from ehbench.store.checksum import file_digest, sidecar_path
+
+    spec, cases = smoke
+    out, _ = _write(tmp_path, spec, cases[:2])
+    side = json.loads(sidecar_path(out).read_text())
+    assert side["accepted"] == [list(file_digest(out))]
+    assert len(read_table(out)) == 2  # verified and read
+    data = bytearray(out.read_bytes())
+    data[len(data) // 2] ^= 0xFF  # one flipped bit pattern, the size unchanged
+    out.write_bytes(bytes(data))
+    for reader in (read_table, provenance, open_results):
+        with pytest.raises(ResultsError, match=r"^damaged results file .*: checksum mismatch"):
+            reader(out)
+    sidecar_path(out).unlink()  # a file without a sidecar is read as before (if h5py can)
+    try:
+        read_table(out)
+    except ResultsError as exc:
+        assert "checksum" not in str(exc)
+
+
+def test_a_kill_between_rename_and_sidecar_leaves_a_sidecar_that_accepts_the_file(tmp_path, smoke):
+    """The sidecar is staged (new and current accepted) before the rename and settled after
+    it: at each of the three moments a kill can stop the commit, the file in place verifies."""
+    from ehbench.store import checksum
+
+    spec, cases = smoke
+    out, _ = _write(tmp_path, spec, cases[:1])
+    old = checksum.file_digest(out)
+    new_file = tmp_path / "new.h5"
+    _write(tmp_path, spec, cases[:2], name="new.h5")
+    new = checksum.file_digest(new_file)
+    checksum.stage(out, new)  # killed here: the old file in place, staged sidecar
+    assert checksum.verify(out)
+    os.replace(new_file, out)  # killed here: the new file in place, staged sidecar
+    assert checksum.verify(out)
+    checksum.settle(out, new)
+    assert json.loads(checksum.sidecar_path(out).read_text())["accepted"] == [list(new)]
+    assert checksum.verify(out) and old != new
+
+
+def test_the_analysis_step_keeps_the_sidecar_in_step(tmp_path, smoke):
+    from ehbench.store import AnalysisGroup, write_analyses
+    from ehbench.store.checksum import file_digest, sidecar_path
+
+    spec, cases = smoke
+    out, _ = _write(tmp_path, spec, cases[:1])
+    before = file_digest(out)
+    write_analyses(out, [AnalysisGroup("ko", {"kind": "x"}, ())])
+    assert json.loads(sidecar_path(out).read_text())["accepted"] == [list(file_digest(out))]
+    assert file_digest(out) != before
+    assert len(read_table(out)) == 1
+
+
+def test_a_damaged_file_is_not_copied_into_the_next_version(tmp_path, smoke):
+    spec, cases = smoke
+    out, _ = _write(tmp_path, spec, cases[:2])
+    data = bytearray(out.read_bytes())
+    data[100] ^= 0xFF
+    out.write_bytes(bytes(data))
+    with pytest.raises(ResultsError, match="checksum mismatch"):
+        commit(out, [_listing(c) for c in cases[:2]], None,
+               frozenset(c.run_id for c in cases[:2]), _root(spec), [{}])  # fmt: skip
+    assert out.read_bytes() == bytes(data)  # the damage stays visible, not blessed
+
+
+def test_checksum_cost_and_cache(tmp_path, smoke):
+    """A verified file is hashed once per process; a changed one is hashed again."""
+    from ehbench.store import checksum
+
+    spec, cases = smoke
+    out, _ = _write(tmp_path, spec, cases[:1])
+    calls = []
+    real = checksum.file_digest
+
+    def counting(path):
+        calls.append(path)
+        return real(path)
+
+    checksum._verified.clear()
+    try:
+        checksum.file_digest = counting
+        for _ in range(3):
+            read_table(out)
+        assert len(calls) == 1
+        os.utime(out, ns=(1, 1))  # same bytes, another mtime: checked again
+        read_table(out)
+        assert len(calls) == 2
+    finally:
+        checksum.file_digest = real
+
+
+def test_the_heap_scan_passes_sound_files_and_old_ones(tmp_path, smoke):
+    """Negative control of the heap scan: the files ehbench writes, and the committed file of
+    format v1 without a sidecar, pass it."""
+    from ehbench.store.checksum import check_heaps
+
+    spec, cases = smoke
+    out, _ = _write(tmp_path, spec, cases)
+    check_heaps(out)
+    check_heaps(ROOT / "tests" / "data" / "smoke-v1.h5")
+    assert len(read_table(ROOT / "tests" / "data" / "smoke-v1.h5")) > 0
+
+
+def test_show_on_a_file_that_exists_only_as_a_journal(tmp_path):
+    from typer.testing import CliRunner
+
+    from ehbench.cli import app
+
+    out = tmp_path / "r.h5"
+    j = Journal.create(out, {"spec_name": "x"})
+    for k in range(2):
+        j.append(_result(f"{k:016x}", 1.0))
+    j.close()
+    res = CliRunner().invoke(app, ["show", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "2 finished runs wait in r.h5.journal" in res.stdout
+    assert "`ehbench run` again commits them" in res.stdout
+    res = CliRunner().invoke(app, ["show", str(tmp_path / "none.h5")])  # control: no journal
+    assert res.exit_code == 2 and "no such results file" in res.stderr
