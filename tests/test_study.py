@@ -553,10 +553,10 @@ def test_bad_value_in_a_kind_block_used_by_a_group(tmp_path, monkeypatch):
 
 
 def test_too_many_cases(tmp_path):
-    big = ", ".join(["1"] * 400)
+    big = ", ".join(["1"] * 1001)
     groups = f"  g:\n    vary:\n      controller.k_o: [{big}]\n      sim.substeps: [{big}]\n"
-    assert 400 * 400 > MAX_CASES
-    with pytest.raises(SpecError, match=r"^groups: expand to 160000 cases, more than"):
+    assert 1001 * 1001 > MAX_CASES
+    with pytest.raises(SpecError, match=r"^groups: expand to 1002001 cases, more than"):
         _expand(tmp_path, groups)
 
 
