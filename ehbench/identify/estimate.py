@@ -130,11 +130,14 @@ def newey_west(g: np.ndarray, lags: int) -> np.ndarray:
 @dataclass(frozen=True, eq=False)
 class Joint:
     """The joint solution: spool log-ratios q (empty if not fitted), theta [records, 2, 4]
-    [SI] and the covariance of p = (q, theta.ravel()) in those units."""
+    [SI] and the covariance of p = (q, theta.ravel()) in those units: ``cov`` everything,
+    ``cov_fit`` the sandwich of the residuals alone (without the uncertainty of the
+    measured noise variance that the bias correction subtracts)."""
 
     q: np.ndarray
     theta: np.ndarray
     cov: np.ndarray
+    cov_fit: np.ndarray
 
 
 def _spool_jacobian(prep: Prepared, known: Known, analysis: Analysis, q: np.ndarray,
@@ -154,14 +157,18 @@ def _spool_jacobian(prep: Prepared, known: Known, analysis: Analysis, q: np.ndar
 
 
 def joint_covariance(preps: list[Prepared], regs: list, fits: list[ChirpFit], known: Known,
-                     analysis: Analysis, q: np.ndarray, lags: int,
+                     analysis: Analysis, q: np.ndarray, lags: int, var_var: float = 0.0,
                      printed_signs: bool = False) -> Joint:  # fmt: skip
     """Sandwich covariance M^-1 S M^-1 of the joint problem in scaled units: M the
     bias-compensated Gauss-Newton normal matrix, S the Newey-West sum of the per-sample
-    scores (records independent, the two chambers of a record together)."""
+    scores (records independent, the two chambers of a record together); plus the
+    measured noise variance's own uncertainty ``var_var`` [Pa^4] through the bias
+    correction, dp/dvar = M^-1 (N R theta / var) (the noise covariance R is linear in the
+    variance; independent of the scores to first order)."""
     nq, nr = len(q), len(preps)
     size = nq + 8 * nr
     m, s_total, unscale = np.zeros((size, size)), np.zeros((size, size)), np.ones(size)
+    dvar = np.zeros(size)  # d(normal equations' right side)/d var, scaled
     for r, (prep, pair, fit) in enumerate(zip(preps, regs, fits, strict=True)):
         jq = _spool_jacobian(prep, known, analysis, q, fit, printed_signs) if nq else [
             np.zeros((len(pair[0].y), 0))] * 2  # fmt: skip
@@ -176,13 +183,16 @@ def joint_covariance(preps: list[Prepared], regs: list, fits: list[ChirpFit], kn
             m[sl, :nq] = m[:nq, sl].T
             r_s = reg.noise / np.outer(sc, sc)
             g[:, nq + 4 * c : nq + 4 * c + 4] = a * f.residual[:, None] + r_s @ (f.theta * sc)
+            if preps[r].var > 0:
+                dvar[sl] = len(reg.y) * r_s @ (f.theta * sc) / preps[r].var
             g[:, :nq] += jq[c] * f.residual[:, None]
         idx = np.r_[0:nq, nq + 8 * r : nq + 8 * r + 8]
         s_total[np.ix_(idx, idx)] += newey_west(g, lags)
     inv = np.linalg.inv(m)
     cov = inv @ s_total @ inv * np.outer(unscale, unscale)
+    dp = (inv @ dvar) * unscale
     theta = np.array([[f.bottom.theta, f.top.theta] for f in fits])
-    return Joint(q, theta, cov)
+    return Joint(q, theta, cov + var_var * np.outer(dp, dp), cov)
 
 
 # --- the estimates ----------------------------------------------------------------------
@@ -197,6 +207,7 @@ class Row:
     value: float
     se: float
     truth: float
+    se_fit: float = math.nan  # the residual sandwich alone (no noise-variance part)
 
     def interval(self, z: float) -> tuple[float, float]:
         return self.value - z * self.se, self.value + z * self.se
@@ -207,9 +218,12 @@ class Row:
         return 100.0 * (self.value / self.truth - 1.0) if ok else math.nan
 
 
-def _row(name: str, kind: str, value: float, grad: np.ndarray, cov: np.ndarray,
+def _row(name: str, kind: str, value: float, grad: np.ndarray, joint: Joint,
          truth: float) -> Row:  # fmt: skip
-    return Row(name, kind, float(value), float(math.sqrt(max(grad @ cov @ grad, 0.0))), truth)
+    def se(cov: np.ndarray) -> float:
+        return float(math.sqrt(max(grad @ cov @ grad, 0.0)))
+
+    return Row(name, kind, float(value), se(joint.cov), truth, se(joint.cov_fit))
 
 
 def estimates(joint: Joint, known: Known, rig: RigParams) -> tuple[Row, ...]:
@@ -239,13 +253,13 @@ def estimates(joint: Joint, known: Known, rig: RigParams) -> tuple[Row, ...]:
         truth[name] = float(np.mean([truth[p] for p in parts]))
     kind = {n: "beta" if n.startswith("beta") else "C_L" if n.startswith("C_L") else "Cv"
             for n in vals}  # fmt: skip
-    rows = [_row(n, kind[n], vals[n], grads[n], joint.cov, truth[n]) for n in vals]
+    rows = [_row(n, kind[n], vals[n], grads[n], joint, truth[n]) for n in vals]
     if nq:
         spool = spool_of_q(known, joint.q)
         for j, (name, k, t) in enumerate((("spool_f_n", "f_n", v.f_n),
                                           ("spool_zeta", "zeta", v.zeta))[:nq]):  # fmt: skip
             g = np.zeros(size)
             g[j] = spool[j]
-            rows.append(_row(name, k, spool[j], g, joint.cov,
+            rows.append(_row(name, k, spool[j], g, joint,
                              t if v.spool_dynamics else math.nan))  # fmt: skip
     return tuple(rows)

@@ -15,7 +15,7 @@ from ehbench.identify.estimate import (
     spool_of_q,
     spool_parameters,
 )
-from ehbench.identify.regressors import hold_noise, prepare, record
+from ehbench.identify.regressors import hold_noise, prepare, record, record_noise
 from ehbench.identify.result import IdentifyResult
 from ehbench.identify.schema import Analysis, IdentifySpec, experiment_cases
 
@@ -32,11 +32,14 @@ def identify(spec: IdentifySpec, printed_signs: bool = False) -> IdentifyResult:
 
     a, k = spec.analysis, spec.known
     records = [record(simulate(c), c, a) for c in experiment_cases(spec)]
-    var = hold_noise(records) if a.bias_correction else 0.0
+    var, var_var = 0.0, 0.0
+    if a.bias_correction:
+        var, var_var = (record_noise(records, a.supply == "measured")
+                        if a.noise_from == "record" else hold_noise(records))  # fmt: skip
     preps = [prepare(rec, k, a, var) for rec in records]
     q = fit_spool(preps, k, a, printed_signs) if spool_parameters(a) else np.zeros(0)
     spool = (math.nan, math.nan) if a.spool == "none" else spool_of_q(k, q)
     regs, fits, _ = fit_records(preps, k, a, spool, printed_signs)
-    joint = joint_covariance(preps, regs, fits, k, a, q, hac_lags(a, spec.sim.Ts),
+    joint = joint_covariance(preps, regs, fits, k, a, q, hac_lags(a, spec.sim.Ts), var_var,
                              printed_signs)  # fmt: skip
     return IdentifyResult(spec, estimates(joint, k, spec.rig), tuple(fits), spool)

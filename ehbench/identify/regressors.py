@@ -201,17 +201,46 @@ def noise_gains(Ts: float, known: Known, analysis: Analysis) -> tuple[float, flo
     return float(h[:, 0] @ h[:, 0]), float(h[:, 1] @ h[:, 1])
 
 
-def hold_noise(records: list[Record]) -> float:
-    """Pressure noise variance [Pa^2] from the holds before the sweeps (their second
-    halves, the piston still): mean squared second difference / 6, both chamber
-    transducers of every record pooled."""
-    d2 = []
+def _difference_variance(series: list[np.ndarray], order: int) -> tuple[float, float]:
+    """White-noise variance [Pa^2] from the ``order``-th differences of sampled signals,
+    mean(d^2) / C(2 order, order), and the variance of that estimate [Pa^4]: the squared
+    differences are correlated over ``order`` lags exactly (white noise), so their long-run
+    variance is the sum of the autocovariances up to that lag, series independent."""
+    norm = float(math.comb(2 * order, order))
+    z = [np.diff(s, order) ** 2 / norm for s in series]
+    n = sum(len(v) for v in z)
+    var = float(sum(v.sum() for v in z) / n)
+    lrv = 0.0
+    for v in z:
+        c = v - var
+        lrv += float(c @ c) + 2.0 * sum(float(c[lag:] @ c[:-lag]) for lag in range(1, order + 1))
+    return var, lrv / n**2
+
+
+def _transducers(rec: Record, ports: bool) -> list[np.ndarray]:
+    return [rec.p_b, rec.p_t, rec.p_S, rec.p_R] if ports else [rec.p_b, rec.p_t]
+
+
+def record_noise(records: list[Record], ports: bool = True) -> tuple[float, float]:
+    """Pressure noise variance [Pa^2] and the variance of that estimate [Pa^4] from the
+    whole records: fourth differences suppress a signal at w by (w Ts)^8 (a 12 Hz sweep of
+    1 MPa leaves 1e-3 of the noise variance on a chamber), every transducer (``ports``: the
+    supply and return ones too) of every record pooled."""
+    return _difference_variance([p for r in records for p in _transducers(r, ports)], 4)
+
+
+def hold_noise(records: list[Record]) -> tuple[float, float]:
+    """Pressure noise variance [Pa^2] and its estimate's variance [Pa^4] from the holds
+    before the sweeps only (their second halves, the piston still): second differences,
+    the chamber transducers of every record pooled (``analysis.noise_from: hold``; ~3 %
+    uncertain with 12 records of 0.5 s holds against ~0.5 % from the whole records)."""
+    series = []
     for rec in records:
         w = (rec.t >= rec.t_start / 2) & (rec.t < rec.t_start)
         if np.count_nonzero(w) < 20:
             raise ValueError("experiment.settle: the hold is too short to measure the noise")
-        d2 += [np.diff(p[w], 2) for p in (rec.p_b, rec.p_t)]
-    return float(np.mean(np.concatenate(d2) ** 2) / 6.0)
+        series += [rec.p_b[w], rec.p_t[w]]
+    return _difference_variance(series, 2)
 
 
 def _noise_cov(var: float, gains: tuple[float, float], volume: np.ndarray) -> np.ndarray:

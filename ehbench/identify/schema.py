@@ -27,6 +27,7 @@ TOP_KEYS = ("name", "description", "rig", "controller", "chirps", "experiment", 
 POSITION_SIGNALS = ("filtered", "raw")
 SPOOL_MODELS = ("fitted", "datasheet", "none")
 SUPPLY_MODELS = ("measured", "known")
+NOISE_SOURCES = ("record", "hold")
 _PM = PlantModel()
 
 
@@ -93,8 +94,11 @@ class Analysis:
     cutoff: float = fld(30.0, "Hz", "zero-phase Butterworth cut-off", lo=0.0, lo_open=True)
     order: int = fld(4, "", "Butterworth order (run forward and backward)", lo=1, hi=8)
     trim: float = fld(0.2, "s", "dropped at the end of each record (filter edge)", lo=0.0)
-    bias_correction: bool = fld(True, "", "subtract the pressure-noise covariance (measured "
-                                "on the hold) from the normal equations")  # fmt: skip
+    bias_correction: bool = fld(True, "", "subtract the pressure-noise covariance "
+                                "(measured on the records) from the normal equations")  # fmt: skip
+    noise_from: str = fld("record", "", "where the pressure noise variance is measured: "
+                          "'record' (4th differences, whole records, every transducer) or "
+                          "'hold' (2nd differences on the holds, chambers)")  # fmt: skip
     confidence: float = fld(0.95, "", "two-sided confidence level of the intervals",
                             lo=0.0, hi=0.9999, lo_open=True)  # fmt: skip
     hac_lags: int = fld(0, "", "Newey-West lags; 0: 2 / (cutoff Ts)", lo=0)
@@ -106,6 +110,9 @@ class Analysis:
                              f"{', '.join(POSITION_SIGNALS)}")  # fmt: skip
         if self.spool not in SPOOL_MODELS:
             raise ValueError(f"spool: {self.spool!r} is not one of {', '.join(SPOOL_MODELS)}")
+        if self.noise_from not in NOISE_SOURCES:
+            raise ValueError(f"noise_from: {self.noise_from!r} is not one of "
+                             f"{', '.join(NOISE_SOURCES)}")  # fmt: skip
         if self.supply not in SUPPLY_MODELS:
             raise ValueError(f"supply: {self.supply!r} is not one of "
                              f"{', '.join(SUPPLY_MODELS)}")  # fmt: skip
