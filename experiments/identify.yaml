@@ -51,7 +51,8 @@ analysis:
                               # 'none': x_v = i, the paper's assumption)
   supply: measured            # p_S, p_R at the valve ports from two more transducers
                               # ('known': the constants above; biased with supply.lines on)
-  bias_correction: true       # pressure-noise covariance (measured on the hold) subtracted
+  bias_correction: true       # pressure-noise covariance subtracted, its variance measured
+  noise_from: record          # on the whole records (4th differences; 'hold': the holds only)
   cutoff: 30 Hz               # zero-phase Butterworth on every column and on the target
   order: 4
   trim: 0.2 s

@@ -24,9 +24,13 @@ def _truth(beta: str, cv: tuple[float, ...], c_l: str, *more: str) -> tuple[str,
 TRUTHS: dict[str, tuple[str, ...]] = {
     "Table A.1 (850 MPa)": (),
     "issue 19 (640 MPa)": _truth("640 MPa", (3.10, 2.50, 2.95, 2.60), "0.9 cm^3/(s*MPa)"),
-    "1200 MPa, spool 140 Hz / 0.75": _truth("1200 MPa", (3.10, 2.50, 2.90, 2.60),
-                                            "1.2 cm^3/(s*MPa)", "rig.valve.f_n=140 Hz",
-                                            "rig.valve.zeta=0.75"),  # fmt: skip
+    "1200 MPa, spool 140 Hz / 0.75": _truth(
+        "1200 MPa",
+        (3.10, 2.50, 2.90, 2.60),
+        "1.2 cm^3/(s*MPa)",
+        "rig.valve.f_n=140 Hz",
+        "rig.valve.zeta=0.75",
+    ),  # fmt: skip
 }
 #: The short experiment of the study: one run of each chirp (~2 s per identification).
 SHORT = ("experiment.repeats=1",)

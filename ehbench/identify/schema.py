@@ -49,8 +49,8 @@ class ChirpSpec:
 class Experiment:
     """How the chirps are run: hold before each sweep, run-out after it, repeats, seeds."""
 
-    settle: float = fld(0.5, "s", "hold at the offset before the sweep (noise is measured "
-                        "on its second half)", lo=0.0, lo_open=True)  # fmt: skip
+    settle: float = fld(0.5, "s", "hold at the offset before the sweep (the former noise "
+                        "estimate, noise_from: hold)", lo=0.0, lo_open=True)  # fmt: skip
     tail: float = fld(0.3, "s", "hold after the sweep (filter run-out)", lo=0.0, lo_open=True)
     repeats: int = fld(1, "", "runs of each chirp, each with its own noise seed", lo=1)
     seed: int = fld(0, "", "base noise seed (chirp j, repeat r: seed + j*repeats + r)", lo=0)
