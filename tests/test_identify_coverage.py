@@ -10,7 +10,6 @@ Slow (``pytest -m slow``): the coverage study of ``benchmarks/bench_identify_cov
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -24,9 +23,6 @@ SPEC = Path(__file__).resolve().parents[1] / "experiments" / "identify.yaml"
 ISSUE = TRUTHS["issue 19 (640 MPa)"]
 PHYSICAL = ("beta_b", "Cv1", "Cv2", "C_Lb", "beta_t", "Cv3", "Cv4", "C_Lt", "beta_e", "Cv",
             "C_L")  # fmt: skip
-with warnings.catch_warnings():  # registered in pyproject.toml (``-m "not slow"`` by default)
-    warnings.simplefilter("ignore")
-    SLOW = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
@@ -92,12 +88,10 @@ def test_noise_variance_and_its_uncertainty_on_white_noise():
     assert np.sqrt(np.mean(hold[:, 1])) > 3 * se
 
 
-@SLOW
-def test_coverage_study(request):
+@pytest.mark.slow  # deselected by default (pyproject.toml: -m "not slow")
+def test_coverage_study():
     """Three truths x 20 seeds, one run of each chirp: per parameter at least 90 % of the
     95 % intervals hold the truth, and the mean error is below a third of the half-width."""
-    if "slow" not in (request.config.getoption("markexpr") or "").replace("not slow", ""):
-        pytest.skip("slow: run with -m slow")
     rows = coverage_study(SPEC, TRUTHS, 20)
     for c in rows:
         if c.name in PHYSICAL:
