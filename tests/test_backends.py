@@ -124,13 +124,14 @@ def test_option_errors():
     check("dask", "tcp://h:1")  # dask is installed here
 
 
-@pytest.mark.parametrize("backend", ["dask", "loky"])
-def test_ctrl_c_on_a_local_dask_cluster_keeps_what_finished(tmp_path, backend):
+def _ctrl_c_scenario(tmp_path: Path, backend: str) -> None:
     """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) stops the parent,
     which commits and closes the cluster; the workers, started with SIGINT ignored, do not
     die under it (a dying worker left the parent waiting for its results). No traceback:
     the parent defers the signal while results stream in (raised from the handler, it
-    landed in the distributed client's weakref callbacks in about half the runs)."""
+    landed in the distributed client's weakref callbacks in about half the runs), and the
+    local cluster's workers log only CRITICAL (under load, one run in about twelve showed a
+    worker's heartbeat CommClosedError traceback while the cluster closed)."""
     import os
     import signal
     import subprocess
@@ -140,6 +141,7 @@ def test_ctrl_c_on_a_local_dask_cluster_keeps_what_finished(tmp_path, backend):
 
     from ehbench.store import pending_runs
 
+    tmp_path.mkdir(parents=True, exist_ok=True)
     spec = tmp_path / "c.yaml"
     spec.write_text(SPEC.replace("n: 6", "n: 400").replace("0.2 s}", "0.2 s, substeps: 200}"))
     out = tmp_path / "c.h5"
@@ -164,3 +166,16 @@ def test_ctrl_c_on_a_local_dask_cluster_keeps_what_finished(tmp_path, backend):
     assert len(kept) >= 4 and not (tmp_path / "c.h5.journal").exists()
     psutil.wait_procs(family, timeout=10)
     assert not [p for p in family if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
+
+
+@pytest.mark.parametrize("backend", ["dask", "loky"])
+def test_ctrl_c_on_a_local_dask_cluster_keeps_what_finished(tmp_path, backend):
+    _ctrl_c_scenario(tmp_path, backend)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("backend", ["dask", "loky"])
+def test_ctrl_c_twenty_times_in_a_row(tmp_path, backend):
+    """The same scenario 20 times: a flake of one run in a few would show here."""
+    for k in range(20):
+        _ctrl_c_scenario(tmp_path / f"run{k}", backend)

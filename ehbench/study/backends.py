@@ -95,10 +95,14 @@ class DaskPool:
                 self._client = Client(self.scheduler, timeout=CONNECT_TIMEOUT_S)
             else:
                 n = self.n_workers if self.n_workers > 0 else joblib.cpu_count()
-                with _sigint_ignored():  # the workers inherit it: Ctrl-C stops the parent only
+                # The workers inherit SIGINT ignored: Ctrl-C stops the parent only. Their logs
+                # are CRITICAL only: a worker whose heartbeat is in flight while the cluster
+                # closes logs a CommClosedError traceback at ERROR (a benign race inside
+                # distributed); every real failure reaches ehbench through the futures.
+                with _sigint_ignored():
                     self._cluster = LocalCluster(
                         n_workers=n, threads_per_worker=1, processes=True,
-                        dashboard_address=":0", silence_logs=logging.ERROR,
+                        dashboard_address=":0", silence_logs=logging.CRITICAL,
                     )  # fmt: skip
                 self._client = Client(self._cluster)
             self._client.wait_for_workers(1, timeout=CONNECT_TIMEOUT_S)
