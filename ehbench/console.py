@@ -81,36 +81,67 @@ def _console(stderr: bool = False) -> Any:
     from rich.console import Console
 
     con = Console(stderr=stderr, highlight=False)
-    # piped or captured output: wide enough that tables do not wrap
-    return con if con.is_terminal else Console(stderr=stderr, highlight=False, width=200)
+    # piped or captured output: long lines stay whole (tables are tab-separated there)
+    return con if con.is_terminal else Console(stderr=stderr, highlight=False, soft_wrap=True)
+
+
+def plural(n: int, word: str, many: str = "") -> str:
+    """``1 case``, ``2 cases`` (``many``: an irregular plural)."""
+    return f"{n} {word if n == 1 else many or word + 's'}"
+
+
+def num(value: float, digits: int = 4) -> str:
+    """A number in ``digits`` significant digits; ``-`` if not finite; never ``-0``."""
+    if not math.isfinite(value):
+        return "-"
+    text = f"{value:.{digits}g}"
+    return "0" if float(text) == 0 else text
+
+
+def header(key: str) -> str:
+    """A metric key as a table header that wraps at its words: ``peak current mA``."""
+    return key.replace("_", " ")
+
+
+def print_rows(columns: Sequence[str], rows: Sequence[Sequence[str]], title: str = "",
+               right: Sequence[str] = ()) -> None:  # fmt: skip
+    """A table: rich (fitting the terminal, headers wrapped) on a terminal, else plain
+    tab-separated lines (a header line, then a line per row) for other programs."""
+    con = _console()
+    if not con.is_terminal:
+        if title:
+            sys.stdout.write(f"{title}\n")
+        for cells in (columns, *rows):
+            sys.stdout.write("\t".join(c.replace("\t", " ") for c in cells) + "\n")
+        return
+    from rich.table import Table
+
+    table = Table(title=title or None)
+    for col in columns:
+        table.add_column(col, justify="right" if col in right else "left", overflow="fold")
+    for cells in rows:
+        table.add_row(*cells)
+    con.print(table)
 
 
 def _short(value: Any) -> str:
-    if isinstance(value, float):
-        return f"{value:.6g}"
-    return str(value)
+    return num(value, 6) if isinstance(value, float) else str(value)
 
 
 def print_cases(spec: Spec, cases: Sequence[StudyCase]) -> None:
     """``ehbench validate``: the number of cases and a table of them."""
-    from rich.table import Table
-
     from ehbench.study.groups import unique_cases
 
     studies = list(dict.fromkeys(c.study for c in cases))
     n_unique = len(unique_cases(list(cases)))
-    con = _console()
-    con.print(
-        f"{spec.name}: {len(cases)} cases in {len(studies)} "
-        f"{'study' if len(studies) == 1 else 'studies'}, {n_unique} unique runs"
+    _console().print(
+        f"{spec.name}: {plural(len(cases), 'case')} in "
+        f"{plural(len(studies), 'study', 'studies')}, {plural(n_unique, 'unique run')}"
     )
-    table = Table(show_lines=False)
-    for col in ("#", "study", "label", "run id", "controller", "varied (SI)"):
-        table.add_column(col, overflow="fold", no_wrap=col in ("#", "run id"))
-    for j, c in enumerate(cases):
-        varied = ", ".join(f"{k}={_short(v)}" for k, v in c.params)
-        table.add_row(str(j), c.study, c.label, c.run_id, c.controller, varied)
-    con.print(table)
+    rows = [[str(j), c.study, c.label, c.run_id, c.controller,
+             ", ".join(f"{k}={_short(v)}" for k, v in c.params)]
+            for j, c in enumerate(cases)]  # fmt: skip
+    print_rows(("#", "study", "label", "run id", "controller", "varied (SI)"), rows)
 
 
 def print_summary(s: RunSummary) -> None:
@@ -126,9 +157,9 @@ def print_summary(s: RunSummary) -> None:
     if s.n_run:
         con.print(f"verdicts: {store.format_counts(s.verdicts)}")
     if s.n_recovered:
-        con.print(f"recovered {s.n_recovered} runs from an interrupted run")
+        con.print(f"recovered {plural(s.n_recovered, 'run')} from an interrupted run")
     if s.n_dropped:
-        con.print(f"dropped {s.n_dropped} runs no longer in the spec")
+        con.print(f"dropped {plural(s.n_dropped, 'run')} no longer in the spec")
     for rid, label, msg in s.errors[:20]:
         con.print(f"[red]error[/] {rid} {label}: {msg}")
     if len(s.errors) > 20:
@@ -143,8 +174,6 @@ def print_summary(s: RunSummary) -> None:
 def print_show(path: Path) -> None:
     """``ehbench show``: what is in a results file, its provenance, counts by status and by
     verdict."""
-    from rich.table import Table
-
     pending = store.pending_runs(path)
     if not path.exists() and store.Journal.path_for(path).exists():
         _console().print(
@@ -180,17 +209,16 @@ def print_show(path: Path) -> None:
             f"[yellow]{pending} finished runs wait in {path.name}.journal "
             f"(an interrupted run); `ehbench run` again commits them[/]"
         )
-    table = Table(title="studies")
-    for col in ("study", "cases", "ok", "unstable", "error", "not ok verdicts", "controllers"):
-        table.add_column(col)
+    rows = []
     for name in store.studies(path):
         rs = [r for r in records if r.study == name]
         k = store.status_counts(rs)
         ctl = ", ".join(dict.fromkeys(r.controller for r in rs))
         bad = {v: n for v, n in store.verdict_counts(rs).items() if n and v != "ok"}
-        table.add_row(name, str(len(rs)), str(k["ok"]), str(k["unstable"]), str(k["error"]),
-                      store.format_counts(bad) or "-", ctl)  # fmt: skip
-    con.print(table)
+        rows.append([name, str(len(rs)), str(k["ok"]), str(k["unstable"]), str(k["error"]),
+                     store.format_counts(bad) or "-", ctl])  # fmt: skip
+    cols = ("study", "cases", "ok", "unstable", "error", "not ok verdicts", "controllers")
+    print_rows(cols, rows, "studies", right=cols[1:5])
     con.print(
         f"ehbench {prov['ehbench_version']}, git {prov['git_commit'][:12] or '?'}"
         f"{' (dirty)' if prov.get('git_dirty') else ''}, host {prov['host']}, "
@@ -204,27 +232,60 @@ def print_show(path: Path) -> None:
     )
 
 
-def print_metrics(path: Path, fmt: str, study: str | None) -> None:
-    """``ehbench metrics``: json, csv, md, or a terminal table of the headline metrics."""
-    records = store.read_table(path, study)
+def print_metrics(path: Path, fmt: str, studies: Sequence[str] = ()) -> None:
+    """``ehbench metrics``: json, csv (:func:`frame_csv`), md, or a table of the headline
+    metrics (tab-separated when stdout is not a terminal); ``studies``: only these."""
+    records = [r for s in studies for r in store.read_table(path, s)] if studies else (
+        store.read_table(path))  # fmt: skip
     if fmt == "json":
         sys.stdout.write(store.metrics_json(records) + "\n")
     elif fmt == "csv":
-        sys.stdout.write(store.metrics_csv(records))
+        sys.stdout.write(frame_csv(path, records))
     elif fmt == "md":
         sys.stdout.write(store.metrics_md(records) + "\n")
     else:
-        _metrics_table(records)
+        headline = list(HEADLINE)  # the keys, in order
+        rows = [[r.study, r.label, r.status, r.verdict, *(num(r.metrics[k]) for k in headline)]
+                for r in records]  # fmt: skip
+        heads = [header(k) for k in headline]
+        print_rows(("study", "case", "status", "verdict", *heads), rows, right=heads)
 
 
-def _metrics_table(records: Sequence[store.RunRecord]) -> None:
-    from rich.table import Table
+FIRST = ("study", "label", "run_id", "controller", "status", "verdict")
 
-    headline = list(HEADLINE)  # the keys, in order
-    table = Table()
-    for col in ("study", "case", "status", "verdict", *headline):
-        table.add_column(col, justify="right" if col in headline else "left")
-    for r in records:
-        vals = [f"{r.metrics[k]:.4g}" if math.isfinite(r.metrics[k]) else "-" for k in headline]
-        table.add_row(r.study, r.label, r.status, r.verdict, *vals)
-    _console().print(table)
+
+def _cell(v: Any) -> str:
+    import json
+
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else ""
+    return json.dumps(v) if isinstance(v, (dict, list)) else "" if v is None else str(v)
+
+
+def frame_csv(path: Path, records: Sequence[store.RunRecord]) -> str:
+    """The columns of :func:`ehbench.store.to_frame` as CSV (``study, label, run_id`` first,
+    as ``metrics --csv`` always had them): every parameter of every run by dotted key with its
+    unit in the name (``controller.k_o_1_per_s``), then the metrics; floats in full precision,
+    blank for NaN."""
+    import csv
+    import io
+
+    from ehbench.core.mappings import flatten
+    from ehbench.store.frame import case_units, unit_suffix
+
+    rows: list[dict[str, Any]] = []
+    cases: dict[str, dict[str, Any]] = {}
+    with store.opened(path) as f:
+        for r in records:
+            if r.run_id not in cases:
+                case = store.read_case(f, r.run_id)
+                units = case_units(case)
+                flat = flatten({k: v for k, v in case.items() if k != "label"})
+                cases[r.run_id] = {k + unit_suffix(units.get(k, "")): v for k, v in flat.items()}
+            rows.append({**{k: getattr(r, k) for k in FIRST}, **cases[r.run_id], **r.metrics})
+    columns = list(dict.fromkeys(k for row in rows for k in row)) or list(FIRST)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(columns)
+    w.writerows([_cell(row.get(c)) for c in columns] for row in rows)
+    return buf.getvalue()

@@ -1,0 +1,199 @@
+"""Studies: ``validate``, ``run`` and ``analyse`` (ehbench.study, ehbench.console)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from ehbench.cli._app import (
+    JsonOpt,
+    MaxCasesOpt,
+    QuietOpt,
+    SetOpt,
+    SpecArg,
+    app,
+    fail,
+    out_opt,
+)
+
+#: ``-j 0`` runs in this process below this estimated kernel time [s]
+#: (ehbench.study.schedule.AUTO_SERIAL_S; tests/test_cli_conventions.py keeps them equal)
+AUTO_SERIAL_HELP_S = 3.0
+
+OutOpt = Annotated[Path | None, out_opt("Results file (.h5) [default: results/<spec name>.h5].")]
+JobsOpt = Annotated[
+    int,
+    typer.Option(
+        "-j",
+        "--jobs",
+        metavar="N",
+        help=f"Workers: N; -1 all cores, -2 all but one; 0 auto: all cores, or this process "
+        f"alone when the estimated kernel time is under {AUTO_SERIAL_HELP_S:g} s.",
+    ),
+]
+ForceOpt = Annotated[
+    bool, typer.Option("--force", help="Rerun every case; overwrite an output of another spec.")
+]
+PruneOpt = Annotated[
+    bool,
+    typer.Option(
+        "--prune",
+        help="Delete the stored runs no longer in the spec (kept as stale without it).",
+    ),
+]
+CommitOpt = Annotated[
+    float,
+    typer.Option("--commit-every", metavar="SECONDS", help="Time between commits of the file."),
+]
+SchedulerOpt = Annotated[
+    str,
+    typer.Option(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="dask scheduler address (tcp://host:8786); without it, a local cluster of -j workers.",
+    ),
+]
+
+
+@app.command()
+def validate(spec: SpecArg, set_: SetOpt = None, max_cases: MaxCasesOpt = 1_000_000) -> None:
+    """Check a spec strictly and list its cases: how many, and a table of them."""
+    from ehbench.console import print_cases
+    from ehbench.study.groups import expand
+    from ehbench.study.spec import load_spec
+
+    loaded = load_spec(spec, set_ or [], max_cases)
+    print_cases(loaded, expand(loaded))
+
+
+def analyse_sampled(spec: Any, out: Path) -> list[str]:
+    """The analysis step after a completed run: store the analyses of the spec's sampled
+    groups that are missing or stale (:func:`ehbench.analysis.gsa.refresh`, under the
+    output's lock); returns the studies written."""
+    from ehbench.analysis import gsa
+    from ehbench.store import lock
+
+    designs = gsa.designs_of(spec)
+    if not designs:
+        return []
+    with lock(out):
+        return gsa.refresh(out, designs)
+
+
+def run_options(**kwargs: Any) -> Any:
+    """``RunOptions`` from the flags; ``prune`` passed only where the library knows it (a
+    ``prune=True`` it does not know is an error, not silently dropped)."""
+    from ehbench.study.runner import RunOptions
+
+    known = {f.name for f in dataclasses.fields(RunOptions)}
+    if not kwargs.get("prune"):
+        kwargs.pop("prune", None)
+    elif "prune" not in known:
+        fail("--prune: this ehbench cannot prune (RunOptions has no prune field)")
+    return RunOptions(**kwargs)
+
+
+@app.command(also=(ValueError,))
+def run(
+    spec: SpecArg,
+    out: OutOpt = None,
+    jobs: JobsOpt = 0,
+    set_: SetOpt = None,
+    force: ForceOpt = False,
+    prune: PruneOpt = False,
+    fail_fast: Annotated[bool, typer.Option("--fail-fast", help="Stop at the first error.")] = (
+        False
+    ),
+    traces: Annotated[
+        str, typer.Option("--traces", metavar="full|decimated|none", help="Traces to store.")
+    ] = "full",
+    channels: Annotated[
+        str, typer.Option("--channels", metavar="core|all", help="Channels to store.")
+    ] = "core",
+    float32: Annotated[bool, typer.Option("--float32", help="Store traces as float32.")] = False,
+    chunk: Annotated[
+        int, typer.Option("--chunk", metavar="N", help="Cases per task (0: auto).")
+    ] = 0,
+    commit_every: CommitOpt = 120.0,
+    backend: Annotated[
+        str, typer.Option("--backend", metavar="loky|dask", help="loky: this machine; dask.")
+    ] = "loky",
+    scheduler: SchedulerOpt = "",
+    max_cases: MaxCasesOpt = 1_000_000,
+    quiet: QuietOpt = False,
+) -> None:
+    """Run a study: every case not yet in the results file, in parallel (-j); resumable."""
+    import signal
+
+    from ehbench.console import RichProgress, print_summary
+    from ehbench.store import TraceOptions
+    from ehbench.store.layout import check_writable
+    from ehbench.study.backends import check
+    from ehbench.study.groups import check_size
+    from ehbench.study.runner import run_study
+    from ehbench.study.spec import load_spec
+
+    loaded = load_spec(spec, set_ or [], max_cases)
+    check_size(loaded)  # before the output is touched
+    trace_opts = TraceOptions(traces, channels, float32)  # ValueError: reported (also=)
+    opts = run_options(n_jobs=jobs, force=force, fail_fast=fail_fast, traces=trace_opts,
+                       chunk_size=chunk, commit_every=commit_every, backend=backend,
+                       scheduler=scheduler, prune=prune)  # fmt: skip
+    check(backend, scheduler)
+    target = out if out is not None else Path("results") / f"{loaded.name}.h5"
+    check_writable(target, "-o" if out is not None else "output")
+
+    def _interrupt(*_: Any) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, _interrupt)  # a terminated job stops like Ctrl-C
+    try:
+        summary = run_study(loaded, target, opts, None if quiet else RichProgress())
+        if not (summary.interrupted or summary.stopped):
+            analyse_sampled(loaded, target)
+    except KeyboardInterrupt:
+        typer.echo("ehbench: interrupted; finished runs are kept, run again to go on", err=True)
+        raise typer.Exit(130) from None
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    print_summary(summary)
+    raise typer.Exit(summary.exit_code)
+
+
+@app.command(also=(ImportError,))
+def analyse(
+    results: Annotated[
+        Path,
+        typer.Argument(
+            metavar="RESULTS", help="Results file (HDF5) of a study with sampled groups."
+        ),
+    ],
+    study: Annotated[
+        list[str] | None,
+        typer.Option("--study", metavar="NAME", help="Only this sampled study (repeatable)."),
+    ] = None,
+    metric: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--metric",
+            metavar="KEY",
+            help="Analyse this metric (repeatable) instead of the group's metrics.",
+        ),
+    ] = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Morris / Sobol indices and Monte Carlo summaries of the sampled studies, from the stored
+    metrics; stored in /analysis of the file and printed (docs/spec-format.md)."""
+    from ehbench.analysis.gsa import analyse_file, format_analyses
+
+    analyses = analyse_file(results, study or [], metric or [])
+    if not analyses:
+        fail(f"{results}: no sampled (monte_carlo, sensitivity) study to analyse")
+    if as_json:
+        typer.echo(json.dumps([a.to_json() for a in analyses], indent=2))
+    else:
+        typer.echo(format_analyses(analyses))
