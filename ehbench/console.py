@@ -105,7 +105,9 @@ def header(key: str) -> str:
 
 def print_rows(columns: Sequence[str], rows: Sequence[Sequence[str]], title: str = "",
                right: Sequence[str] = ()) -> None:  # fmt: skip
-    """A table: rich (fitting the terminal, headers wrapped) on a terminal, else plain
+    """A table: rich (fitting the terminal; a cell wraps at its spaces, never inside a word
+    of up to 20 characters; ``right``: number columns, as narrow as their widest word) on a
+    terminal, else plain
     tab-separated lines (a header line, then a line per row) for other programs."""
     con = _console()
     if not con.is_terminal:
@@ -114,11 +116,17 @@ def print_rows(columns: Sequence[str], rows: Sequence[Sequence[str]], title: str
         for cells in (columns, *rows):
             sys.stdout.write("\t".join(c.replace("\t", " ") for c in cells) + "\n")
         return
+    from rich.box import SIMPLE_HEAD
     from rich.table import Table
 
-    table = Table(title=title or None)
-    for col in columns:
-        table.add_column(col, justify="right" if col in right else "left", overflow="fold")
+    table = Table(title=title or None, box=SIMPLE_HEAD, pad_edge=False)
+    for k, col in enumerate(columns):
+        words = [w for text in (col, *(r[k] for r in rows)) for w in text.split()]
+        least = min(20, max(map(len, words), default=1))
+        if col in right:  # numbers: as wide as the widest word, the header wraps
+            table.add_column(col, justify="right", width=max(least, *(len(r[k]) for r in rows)))
+        else:
+            table.add_column(col, overflow="fold", min_width=least)
     for cells in rows:
         table.add_row(*cells)
     con.print(table)
