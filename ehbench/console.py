@@ -278,18 +278,14 @@ def frame_csv(path: Path, records: Sequence[store.RunRecord]) -> str:
     import csv
     import io
 
-    from ehbench.core.mappings import flatten
-    from ehbench.store.frame import case_units, unit_suffix
+    from ehbench.store.frame import case_columns
 
     rows: list[dict[str, Any]] = []
     cases: dict[str, dict[str, Any]] = {}
     with store.opened(path) as f:
         for r in records:
             if r.run_id not in cases:
-                case = store.read_case(f, r.run_id)
-                units = case_units(case)
-                flat = flatten({k: v for k, v in case.items() if k != "label"})
-                cases[r.run_id] = {k + unit_suffix(units.get(k, "")): v for k, v in flat.items()}
+                cases[r.run_id] = case_columns(store.read_case(f, r.run_id))
             rows.append({**{k: getattr(r, k) for k in FIRST}, **cases[r.run_id], **r.metrics})
     columns = list(dict.fromkeys(k for row in rows for k in row)) or list(FIRST)
     buf = io.StringIO()

@@ -70,7 +70,8 @@ def unit_suffix(unit: str) -> str:
     return "_" + re.sub(r"[()]", "", s).strip("_")
 
 
-def _case_columns(case: Mapping[str, Any]) -> dict[str, Any]:
+def case_columns(case: Mapping[str, Any]) -> dict[str, Any]:
+    """A stored case's values by column name: dotted key plus its unit suffix."""
     units = case_units(case)
     flat = flatten({k: v for k, v in case.items() if k != "label"})
     return {k + unit_suffix(units.get(k, "")): v for k, v in flat.items()}
@@ -89,7 +90,7 @@ def to_frame(path: str | Path | h5py.File, study: str | None = None) -> Any:
                 "run_id": r.run_id, "study": r.study, "label": r.label,
                 "controller": r.controller, "status": r.status, "verdict": r.verdict,
             }  # fmt: skip
-            row.update(_case_columns(read_case(f, r.run_id)))
+            row.update(case_columns(read_case(f, r.run_id)))
             row.update(r.metrics)
             rows.append(row)
     return pd.DataFrame(rows)
