@@ -405,3 +405,27 @@ def test_report_history_item_embeds_the_trend(tmp_path: Path) -> None:
     assert drawn is not None and drawn.item.title == "Nightly metrics history"
     assert {p.name for p in drawn.files} == {"trend.png", "trend.svg"}
     assert all(p.stat().st_size > 5_000 for p in drawn.files)
+
+
+# --- a baseline of another spec (issue 15) ---------------------------------------------------
+
+GOOD_H5 = Path(__file__).resolve().parent / "bad_inputs" / "good.h5"  # spec 'tiny', 2 runs
+
+
+def test_regress_against_a_baseline_of_another_spec_exits_2_naming_both(tmp_path: Path) -> None:
+    runs, prov = rg.read_runs(GOOD_H5)
+    keys = list(prov["metric_keys"])
+    other, same = tmp_path / "smoke.json", tmp_path / "tiny.json"
+    rg.write_baseline(other, rg.updated(None, runs, "smoke", keys, {}))
+    rg.write_baseline(same, rg.updated(None, runs, "tiny", keys, {}))
+    result = _cli("regress", GOOD_H5, "--baseline", other)
+    assert result.exit_code == 2, result.output
+    assert result.stderr.splitlines() == [
+        f"ehbench: error: baseline {other} is of spec 'smoke', the results {GOOD_H5} of spec 'tiny'"
+    ]
+    before = other.read_text()
+    update = _cli("baseline", "update", GOOD_H5, "--baseline", other)
+    assert update.exit_code == 2 and "is of spec 'smoke'" in update.stderr
+    assert other.read_text() == before  # not replaced
+    control = _cli("regress", GOOD_H5, "--baseline", same)  # same spec, same runs: passes
+    assert control.exit_code == 0, control.output

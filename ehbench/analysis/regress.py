@@ -83,6 +83,7 @@ __all__ = [
     "Tolerances",
     "Verdict",
     "baseline_to_json",
+    "check_same_spec",
     "compare",
     "compare_values",
     "default_tolerances",
@@ -156,18 +157,34 @@ def source_of(results: Path, prov: Mapping[str, Any]) -> dict[str, Any]:
                                         "ehbench_version", "host", "finished")}}  # fmt: skip
 
 
+def check_same_spec(base: Baseline, baseline: Path, results: Path, prov: Mapping[str, Any]) -> None:
+    """BaselineError if the baseline was made from another spec than the results file (a
+    baseline without a spec name, written by hand, is not checked)."""
+    spec = str(prov.get("spec_name", ""))
+    if base.spec_name and spec != base.spec_name:
+        raise BaselineError(
+            f"baseline {baseline} is of spec {base.spec_name!r}, the results {results} of "
+            f"spec {spec!r}"
+        )
+
+
 def regress_files(results: Path, baseline: Path) -> tuple[Comparison, tuple[Run, ...],
                                                            dict[str, Any]]:  # fmt: skip
-    """Compare a results file with a baseline file: (comparison, the new runs, provenance)."""
+    """Compare a results file with a baseline file: (comparison, the new runs, provenance);
+    BaselineError if they are of different specs (:func:`check_same_spec`)."""
     base = load_baseline(baseline)
     runs, prov = read_runs(results)
+    check_same_spec(base, baseline, results, prov)
     return compare(base, runs), runs, prov
 
 
 def update_file(results: Path, baseline: Path) -> list[str]:
-    """Write the baseline from a results file (tolerances kept); the lines of what changed."""
+    """Write the baseline from a results file (tolerances kept); the lines of what changed.
+    BaselineError if the existing baseline is of another spec (it is not replaced)."""
     old = load_baseline(baseline) if baseline.exists() else None
     runs, prov = read_runs(results)
+    if old is not None:
+        check_same_spec(old, baseline, results, prov)
     keys = list(prov.get("metric_keys") or (runs[0].metrics if runs else ALL_METRIC_KEYS))
     new = updated(old, runs, str(prov.get("spec_name", "")), keys, source_of(results, prov))
     lines = describe_update(old, new)

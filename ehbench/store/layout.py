@@ -38,6 +38,7 @@ CHUNK_SAMPLES = 8192  #: samples per chunk along time
 DEFLATE_LEVEL = 1  #: zlib level; the RLE strategy suits byte-shuffled floats (fast)
 ERROR = "error"
 ANALYSIS_GROUP = "analysis"
+SUFFIXES = (".h5", ".hdf5")  #: what a results file's name ends with
 
 
 class ResultsError(EhbenchError, ValueError):
@@ -62,14 +63,25 @@ def lock_path(out: Path) -> Path:
     return beside(out, ".lock")
 
 
+def check_suffix(out: Path, what: str = "output") -> None:
+    """ResultsError if ``out`` does not end in ``.h5`` or ``.hdf5`` (``run -o x.csv`` would
+    otherwise write HDF5 under a CSV name)."""
+    out = Path(out)
+    if out.suffix.lower() not in SUFFIXES:
+        raise ResultsError(
+            f"{what} {out}: a results file is HDF5, its name must end in .h5 or .hdf5"
+        )
+
+
 def check_writable(out: Path, what: str = "output") -> None:
     """ResultsError, before anything is written, if ``out`` cannot become a results file: it
-    is a directory, a parent on its path is a regular file, or the nearest existing parent
-    directory is not writable (permissions, a read-only file system, an immutable directory:
-    ``os.access``, which also holds for root)."""
+    is a directory, its name does not end in ``.h5``/``.hdf5``, a parent on its path is a
+    regular file, or the nearest existing parent directory is not writable (permissions, a
+    read-only file system, an immutable directory: ``os.access``, which also holds for root)."""
     out = Path(out)
     if out.is_dir():
         raise ResultsError(f"{what} {out}: is a directory, expected a results file (.h5)")
+    check_suffix(out, what)
     probe = out.parent
     while not probe.exists() and probe != probe.parent:
         probe = probe.parent

@@ -17,7 +17,7 @@ from pathlib import Path
 import h5py
 
 from ehbench.store.atomic import replace_atomically
-from ehbench.store.layout import LIBVER, as_str, beside
+from ehbench.store.layout import LIBVER, as_str, beside, check_suffix
 from ehbench.store.read import opened
 
 ONSET_GROUP = "onset"
@@ -101,8 +101,10 @@ def _value(name: str, raw: object) -> object:
 
 
 def write_onset(out: Path, results: Mapping[str, OnsetResult]) -> None:
-    """Replace ``/onset`` of the results file by ``results`` (by suffix), atomically."""
+    """Replace ``/onset`` of the results file by ``results`` (by suffix), atomically;
+    ResultsError if its name does not end in ``.h5``/``.hdf5``."""
     out = Path(out)
+    check_suffix(out, "-o")
     with replace_atomically(out, beside(out, ".onset.tmp", hidden=True), copy=True) as tmp:
         with h5py.File(tmp, "r+", libver=LIBVER) as f:
             if ONSET_GROUP in f:

@@ -36,6 +36,7 @@ from ehbench.sim.metrics import ALL_METRIC_KEYS
 from ehbench.sim.verdict import ERROR as VERDICT_ERROR
 from ehbench.sim.verdict import run_verdict
 from ehbench.store import Journal, ResultsError, RunResult, TraceOptions
+from ehbench.store.layout import check_suffix
 from ehbench.study.backends import DaskPool, loky_stream, open_pool
 from ehbench.study.options import (
     Progress,
@@ -173,6 +174,7 @@ def run_study(
     out = Path(out)
     if out.is_dir():
         raise ResultsError(f"{out}: is a directory; give a file such as {out / spec.name}.h5")
+    check_suffix(out, "-o")  # before anything is written
     out.parent.mkdir(parents=True, exist_ok=True)
     with store.lock(out), open_pool(options.backend, options.scheduler, options.n_jobs) as pool:
         out.with_name(f".{out.name}.tmp").unlink(missing_ok=True)  # a killed commit's leftover
