@@ -98,7 +98,7 @@ def test_a_changed_case_is_rerun_and_the_rest_kept(tmp_path):
     old = _metrics(out)
     changed = _spec(tmp_path, ["groups.ko.vary.controller.k_o=[600, 750]"])
     s = run_study(changed, out, RunOptions(n_jobs=1))
-    assert (s.n_run, s.n_skipped, s.n_dropped, s.n_stored) == (1, 2, 1, 3)
+    assert (s.n_run, s.n_skipped, s.n_dropped, s.n_stale, s.n_stored) == (1, 2, 0, 1, 3)
     new = _metrics(out)
     kept = set(old) & set(new)
     assert len(kept) == 2 and all(np.array_equal(old[k], new[k], equal_nan=True) for k in kept)

@@ -40,6 +40,7 @@ from ehbench.store import (
     read_run,
     read_table,
     read_trajectory,
+    stale_runs,
     status_counts,
 )
 from ehbench.study.groups import expand
@@ -255,7 +256,7 @@ def test_commit_is_atomic(tmp_path, smoke):
     assert len(read_table(out)) == 2
 
 
-def test_commit_keeps_old_runs_and_drops_unlisted_ones(tmp_path, smoke):
+def test_commit_keeps_old_runs_unlisted_ones_as_stale_and_drops_the_unkept(tmp_path, smoke):
     spec, cases = smoke
     out, _ = _write(tmp_path, spec, cases[:3])
     old = {r.run_id: r.metrics for r in read_table(out)}
@@ -276,10 +277,19 @@ def test_commit_keeps_old_runs_and_drops_unlisted_ones(tmp_path, smoke):
             )
     got = read_trajectory(out, cases[1].run_id)
     assert all(np.array_equal(got[k], traj_before[k]) for k in got)
+    assert [r.run_id for r in stale_runs(out)] == [cases[0].run_id]  # kept, not listed
+    with h5py.File(out, "r") as f:
+        assert sorted(f["runs"]) == sorted(c.run_id for c in [cases[0], *listed])
+        assert len(f["metrics"]) == 4
+    assert len(provenance(out)["sessions"]) == 2
+    keep = frozenset(c.run_id for c in listed)  # case 0 not kept (--prune): dropped
+    assert commit(out, [_listing(c) for c in listed], None, keep, _root(spec), [{}] * 3) == 3
+    assert stale_runs(out) == [] and [r.run_id for r in read_table(out)] == [
+        c.run_id for c in listed
+    ]
     with h5py.File(out, "r") as f:
         assert sorted(f["runs"]) == sorted(c.run_id for c in listed)
-        assert len(f["metrics"]) == 3
-    assert len(provenance(out)["sessions"]) == 2
+        assert len(f["metrics"]) == 3 and "stale" not in f
 
 
 def test_lock_refuses_a_second_holder_and_is_released(tmp_path):

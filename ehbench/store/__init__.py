@@ -53,6 +53,7 @@ from ehbench.store.read import (
     read_run,
     read_table,
     read_trajectory,
+    stale_runs,
     studies,
 )
 from ehbench.store.records import (
@@ -127,6 +128,7 @@ __all__ = [
     "replace_atomically",
     "result_verdict",
     "status_class",
+    "stale_runs",
     "status_counts",
     "studies",
     "verdict_counts",

@@ -12,8 +12,11 @@ Layout (``docs/results-format.md``)::
                             attr channels
     /index                  one row per listed case: study, position, label, run_id,
                             controller, params (JSON), given (JSON)
-    /metrics                one row per run: run_id, status, verdict, message, one column per
-                            metric (files written before verdicts: no verdict column)
+    /stale                  (only if any) the same columns for the stored runs the spec no
+                            longer lists: kept until ``ehbench run --prune``
+    /metrics                one row per stored run (stale ones too): run_id, status,
+                            verdict, message, one column per metric (files written before
+                            verdicts: no verdict column)
     /analysis/<study>       the analysis of a sampled study (:mod:`ehbench.store.analysis_io`)
 """
 
@@ -38,6 +41,7 @@ CHUNK_SAMPLES = 8192  #: samples per chunk along time
 DEFLATE_LEVEL = 1  #: zlib level; the RLE strategy suits byte-shuffled floats (fast)
 ERROR = "error"
 ANALYSIS_GROUP = "analysis"
+STALE = "stale"  #: the table of stored runs that the spec no longer lists
 SUFFIXES = (".h5", ".hdf5")  #: what a results file's name ends with
 
 

@@ -13,7 +13,14 @@ import numpy as np
 
 from ehbench.store.checksum import check_heaps, verify
 from ehbench.store.journal import pending_runs
-from ehbench.store.layout import FORMAT, FORMAT_VERSION, ResultsError, as_str, journal_path
+from ehbench.store.layout import (
+    FORMAT,
+    FORMAT_VERSION,
+    STALE,
+    ResultsError,
+    as_str,
+    journal_path,
+)
 from ehbench.store.records import RunRecord, derived_verdict
 
 
@@ -86,10 +93,33 @@ def reading(f: h5py.File, what: str) -> Iterator[None]:
 
 
 def read_table(source: str | Path | h5py.File, study: str | None = None) -> list[RunRecord]:
-    """Every listed case (in spec order) with its status and metrics; one study if given."""
+    """Every listed case (in spec order) with its status and metrics; one study if given.
+    Stale runs (stored, no longer in the spec: :func:`stale_runs`) are not among them."""
     with opened(source) as f, reading(f, "/index and /metrics"):
         index, metrics = f["index"][()], f["metrics"][()]
         keys = json.loads(f.attrs["metric_keys"])
+    out = _records(index, metrics, keys, study)
+    if study is not None and not out:
+        raise ResultsError(
+            f"--study {study}: not in the file (studies: {', '.join(studies(source)) or 'none'})"
+        )
+    return out
+
+
+def stale_runs(source: str | Path | h5py.File) -> list[RunRecord]:
+    """The stored runs that the spec no longer lists (kept by ``ehbench run`` unless
+    ``--prune``), with the study and label they had; [] if there are none. The report and
+    the regression ignore them (:func:`read_table` does not list them)."""
+    with opened(source) as f, reading(f, "/stale and /metrics"):
+        if STALE not in f:
+            return []
+        index, metrics = f[STALE][()], f["metrics"][()]
+        keys = json.loads(f.attrs["metric_keys"])
+    return _records(index, metrics, keys, None)
+
+
+def _records(index: Any, metrics: Any, keys: list[str], study: str | None) -> list[RunRecord]:
+    """RunRecords of the listing rows ``index`` joined with the ``metrics`` rows."""
     by_run = {as_str(r["run_id"]): r for r in metrics}
     has_verdict = "verdict" in (metrics.dtype.names or ())
     out = []
@@ -112,10 +142,6 @@ def read_table(source: str | Path | h5py.File, study: str | None = None) -> list
                 {k: float(m[k]) for k in keys},
                 as_str(m["verdict"]) if has_verdict else derived_verdict(status),
             )
-        )
-    if study is not None and not out:
-        raise ResultsError(
-            f"--study {study}: not in the file (studies: {', '.join(studies(source)) or 'none'})"
         )
     return out
 
@@ -182,7 +208,8 @@ def provenance(source: str | Path | h5py.File) -> dict[str, Any]:
 
 
 def inspect_output(out: Path) -> dict[str, Any] | None:
-    """Spec name, format and reusable runs {run_id: status} of an existing output, or None.
+    """Spec name, format, stored runs {run_id: status} (stale ones too), the listing and
+    the stale run ids of an existing output, or None.
 
     Raises ResultsError if the file exists but is not a readable ehbench results file."""
     if not out.exists():
@@ -201,4 +228,5 @@ def inspect_output(out: Path) -> dict[str, Any] | None:
             ]
             if "index" in f
             else [],
+            "stale": sorted({as_str(r["run_id"]) for r in f[STALE][()]}) if STALE in f else [],
         }

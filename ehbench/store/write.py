@@ -19,7 +19,7 @@ from ehbench.sim.metrics import ALL_METRIC_KEYS
 from ehbench.store.atomic import put_in_place
 from ehbench.store.checksum import verify
 from ehbench.store.journal import Journal
-from ehbench.store.layout import DEFLATE_LEVEL, LIBVER, as_str, beside
+from ehbench.store.layout import DEFLATE_LEVEL, LIBVER, STALE, as_str, beside
 from ehbench.store.records import Listing, PackedTrace, RunResult, derived_verdict, result_verdict
 
 
@@ -28,12 +28,13 @@ class Writer:
     finish and put in place atomically by :meth:`commit`.
 
     It starts as a byte copy of the current file when that has runs to keep (a fast copy,
-    not a rewrite of every run), else empty; stored runs that are not kept or no longer
-    listed are deleted at the start, :meth:`add` writes one run (replacing a stored one of
-    the same id), and :meth:`commit` writes the tables and provenance, fsyncs, renames and
-    fsyncs the directory. The next :meth:`add` starts from a copy again. The temporary file
-    is not crash-safe and need not be: the journal holds the runs, and the next run deletes
-    a leftover.
+    not a rewrite of every run), else empty; stored runs that are not in ``keep`` are deleted
+    at the start (``--prune`` or a forced run: the runner decides), kept runs that the
+    listing no longer holds stay as *stale* runs (listed in ``/stale``, not in ``/index``),
+    :meth:`add` writes one run (replacing a stored one of the same id), and :meth:`commit`
+    writes the tables and provenance, fsyncs, renames and fsyncs the directory. The next
+    :meth:`add` starts from a copy again. The temporary file is not crash-safe and need not
+    be: the journal holds the runs, and the next run deletes a leftover.
     """
 
     def __init__(
@@ -49,6 +50,7 @@ class Writer:
         self.session = session
         self._f: h5py.File | None = None
         self._rows: dict[str, tuple] = {}  # run_id -> (status, message, metrics, verdict)
+        self._stale: list[tuple] = []  # /stale rows of kept runs no longer listed
         self._runs: _RunWriter | None = None
 
     def _open(self) -> h5py.File:
@@ -59,11 +61,14 @@ class Writer:
         else:
             f = h5py.File(self.tmp, "w", libver=LIBVER, fs_strategy="fsm", fs_persist=True)
         old = {as_str(r["run_id"]): r for r in f["metrics"][()]} if "metrics" in f else {}
+        where = _old_listings(f)
         runs = f.require_group("runs")
-        self._rows = {}
+        self._rows, self._stale = {}, []
         for rid in list(runs):
-            if rid in self.keep and rid in self.listed and rid in old:
+            if rid in self.keep and rid in old:
                 self._rows[rid] = _old_row(old[rid])
+                if rid not in self.listed:
+                    self._stale += where.get(rid, [("", -1, "", rid, "", "{}", "{}")])
             else:
                 del runs[rid]
         self._runs = _RunWriter(self.session)
@@ -83,10 +88,12 @@ class Writer:
         self._rows[res.run_id] = (res.status, res.message, res.metrics, result_verdict(res))
 
     def commit(self, root: dict[str, Any], sessions: list[dict[str, Any]]) -> int:
-        """Tables and provenance written, the file put in place; returns its number of runs."""
+        """Tables and provenance written, the file put in place; returns its number of listed
+        runs (stale ones not counted)."""
         try:
             f = self._f if self._f is not None else self._open()
             _write_tables(f, self.listings, self._rows, root, sessions)
+            _write_stale(f, self._stale)
             f.close()
             self._f = None
             put_in_place(self.tmp, self.out, record=True)  # and its checksum sidecar
@@ -94,7 +101,7 @@ class Writer:
             self.abort()
             raise
         self.keep = set(self._rows)
-        return len(self._rows)
+        return sum(1 for rid in self._rows if rid in self.listed)
 
     def abort(self) -> None:
         """Drop the temporary file (a no-op after a commit)."""
@@ -125,6 +132,29 @@ def commit(
     return writer.commit(root, sessions)
 
 
+_LISTING_COLUMNS = ("study", "position", "label", "run_id", "controller", "params", "given")
+
+
+def _old_listings(f: h5py.File) -> dict[str, list[tuple]]:
+    """run_id -> its listings in the file (rows of /index and /stale, as plain tuples)."""
+    out: dict[str, list[tuple]] = {}
+    for name in ("index", STALE):
+        for r in f[name][()] if name in f else ():
+            row = tuple(as_str(r[k]) if k != "position" else int(r[k]) for k in _LISTING_COLUMNS)
+            out.setdefault(row[3], []).append(row)
+    return out
+
+
+def _write_stale(f: h5py.File, rows: list[tuple]) -> None:
+    """/stale: the listings of the kept runs that the spec no longer lists (none: no table)."""
+    if STALE in f:
+        del f[STALE]
+    if rows:
+        kinds = dict(zip(_LISTING_COLUMNS, "sisssss", strict=True))
+        cols = {k: (kinds[k], [r[j] for r in rows]) for j, k in enumerate(_LISTING_COLUMNS)}
+        _table(f, STALE, cols)
+
+
 def _old_row(r: np.void) -> tuple[str, str, tuple[float, ...], str]:
     """A stored row of /metrics; a file written before verdicts gets the derived one."""
     status = as_str(r["status"])
@@ -140,7 +170,8 @@ def _write_tables(
     root: dict[str, Any],
     sessions: list[dict[str, Any]],
 ) -> None:
-    """Root attributes, /provenance, /index and /metrics for the runs in ``rows``."""
+    """Root attributes, /provenance, /index (the listed runs) and /metrics (every run in
+    ``rows``, stale ones last)."""
     for name in ("provenance", "index", "metrics"):
         if name in f:
             del f[name]
@@ -150,6 +181,8 @@ def _write_tables(
     text = np.bytes_(json.dumps(sessions).encode())
     f.create_dataset("provenance", data=text, track_times=False)
     order = list(dict.fromkeys(item.run_id for item in listings if item.run_id in rows))
+    listed = set(order)
+    order += [rid for rid in rows if rid not in listed]  # stale runs, after the listed ones
     _write_index(f, [item for item in listings if item.run_id in rows])
     _write_metrics(f, [(rid, *rows[rid]) for rid in order])
 

@@ -34,7 +34,11 @@ def no_verdicts() -> dict[str, int]:
 
 @dataclass(frozen=True)
 class RunOptions:
-    """How to run: jobs (0 auto, -1 all cores), resume policy, traces, chunking, commits."""
+    """How to run: jobs (0 auto, -1 all cores), resume policy, traces, chunking, commits.
+
+    ``prune``: drop the stored runs that the spec no longer lists; without it they stay in
+    the file as stale runs (``ehbench.store.stale_runs``), ignored by the report and regress.
+    """
 
     n_jobs: int = 0
     force: bool = False
@@ -44,6 +48,7 @@ class RunOptions:
     commit_every: float = 120.0  # [s] between commits while running; the journal is kept anyway
     backend: str = "loky"  # loky | dask (ehbench.study.backends)
     scheduler: str = ""  # dask: a scheduler address; '' starts a local cluster
+    prune: bool = False  # drop stored runs no longer in the spec (else kept as stale)
 
 
 @dataclass(frozen=True)
@@ -51,7 +56,9 @@ class RunSummary:
     """What a run did. Times [s]: wall from the first dispatch to the end of the last commit;
     summed: kernel (evaluate, in the workers), pack (compression, in the workers), parent
     (journal, HDF5 writes and progress) and commit (tables, fsync, rename). ``verdicts``:
-    the runs of this invocation per verdict (``ehbench.sim.verdict``)."""
+    the runs of this invocation per verdict (``ehbench.sim.verdict``). ``n_dropped``: stored
+    runs no longer in the spec that were deleted (``--prune``, or results of an older metric
+    set); ``n_stale``: those kept in the file as stale runs."""
 
     out: Path
     n_listed: int
@@ -73,6 +80,19 @@ class RunSummary:
     parent_s: float = 0.0
     commit_s: float = 0.0
     verdicts: dict[str, int] = field(default_factory=no_verdicts)
+    n_stale: int = 0
+
+    @property
+    def store_notes(self) -> list[str]:
+        """What happened to the stored runs no longer in the spec, one line each (or none)."""
+        notes = []
+        if self.n_stale:
+            notes.append(
+                f"kept {self.n_stale} runs no longer in the spec (stale; --prune drops them)"
+            )
+        if self.n_dropped:
+            notes.append(f"dropped {self.n_dropped} runs no longer in the spec")
+        return notes
 
     @property
     def exit_code(self) -> int:

@@ -1,6 +1,7 @@
 """Resuming a study: what the output already holds. Refuses an output of another spec
-(unless --force), commits the journal of an interrupted run as its own session, and tells
-which stored runs count as done and whether the file's listing must be rewritten."""
+(unless --force), commits the journal of an interrupted run as its own session (every
+stored run kept: those the spec no longer lists stay as stale runs), and tells which stored
+runs count as done and whether the file's listing must be rewritten."""
 
 from __future__ import annotations
 
@@ -75,10 +76,13 @@ def reusable(info: dict[str, Any] | None) -> dict[str, str]:
 
 
 def index_changed(
-    info: dict[str, Any] | None, listings: list[store.Listing], stored: set[str]
+    info: dict[str, Any] | None, listings: list[store.Listing], stale: set[str]
 ) -> bool:
-    """Whether the file's listing differs from the spec's (renamed groups, dropped runs)."""
+    """Whether the next file's listing differs from the stored one: renamed or reordered
+    groups, a different set of stale runs, runs to drop (``--prune``)."""
     if info is None:
         return True
+    stored = set(info["runs"])
     now = [(x.study, x.label, x.run_id) for x in listings if x.run_id in stored]
-    return now != [tuple(r) for r in info["index"]] or bool(stored - {x.run_id for x in listings})
+    dropped = stored - {x.run_id for x in listings} - stale
+    return now != [tuple(r) for r in info["index"]] or set(info["stale"]) != stale or bool(dropped)

@@ -202,6 +202,9 @@ def _plan(
     chunk = resolve_chunk(options.chunk_size, todo_cases, n_jobs)
     stored = set(info["runs"]) if info else set()
     listed_ids = {x.run_id for x in listings}
+    keep = frozenset(stored if not options.prune else stored & listed_ids)
+    keep = keep if current(info) else frozenset()
+    stale = keep - listed_ids  # kept, no longer listed: nothing is lost without --prune
     known = dict(
         out=out,
         n_listed=len(listed),
@@ -210,10 +213,10 @@ def _plan(
         n_recovered=n_recovered,
         n_jobs=n_jobs,
         chunk_size=chunk,
-        n_dropped=len(stored - listed_ids),
+        n_dropped=len(stored - listed_ids - stale),
+        n_stale=len(stale),
     )
-    keep = frozenset(stored & listed_ids) if current(info) else frozenset()
-    needed = bool(todo) or index_changed(info, listings, stored)
+    needed = bool(todo) or index_changed(info, listings, stale)
     sessions = info["sessions"] if info else []
     return _Plan(out, listings, todo, n_jobs, chunk, keep, sessions, known,
                  len(stored & listed_ids), needed)  # fmt: skip
@@ -235,7 +238,7 @@ def _run(
         Journal.create(plan.out, session),
         store.Writer(plan.out, plan.listings, plan.keep, len(sessions) - 1),
         labels={c.run_id: c.label for c in plan.todo},
-        n_stored=len(plan.keep),
+        n_stored=plan.n_stored,
     )
     items = [(c.run_id, c.case) for c in plan.todo]
     chunks = split(items, chunk_sizes(len(items), plan.chunk, plan.n_jobs, options.chunk_size > 0))
