@@ -6,8 +6,9 @@ Modules, one job each: :mod:`~ehbench.store.layout` (format, names, paths, error
 :mod:`~ehbench.store.atomic` (the one "edit a copy, fsync, rename" rule),
 :mod:`~ehbench.store.write` (:class:`Writer`, :func:`commit`), :mod:`~ehbench.store.read`,
 :mod:`~ehbench.store.tables` (metrics as JSON, CSV, Markdown),
-:mod:`~ehbench.store.analysis_io` (the ``/analysis`` groups) and :mod:`~ehbench.store.onset_io`
-(the ``/onset`` group).
+:mod:`~ehbench.store.analysis_io` (the ``/analysis`` groups), :mod:`~ehbench.store.onset_io`
+(the ``/onset`` group), :mod:`~ehbench.store.checksum` (damage found before HDF5 reads) and
+:mod:`~ehbench.store.salvage` (what a damaged file still holds, into a new one).
 
 Crash safety: the results file is only ever *replaced*, never modified: a commit writes a
 complete new file next to it and renames it into place (``os.replace``, atomic). Runs that
@@ -71,6 +72,7 @@ from ehbench.store.records import (
     status_counts,
     verdict_counts,
 )
+from ehbench.store.salvage import SalvageReport, salvage
 from ehbench.store.tables import metrics_csv, metrics_json, metrics_md
 from ehbench.store.write import Writer, commit
 
@@ -99,6 +101,7 @@ __all__ = [
     "ResultsError",
     "RunRecord",
     "RunResult",
+    "SalvageReport",
     "TraceOptions",
     "Writer",
     "commit",
@@ -127,6 +130,7 @@ __all__ = [
     "read_trajectory",
     "replace_atomically",
     "result_verdict",
+    "salvage",
     "status_class",
     "stale_runs",
     "status_counts",

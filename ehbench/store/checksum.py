@@ -152,19 +152,30 @@ def _heap_damage(data: Any, off: int) -> str | None:
     return None if pos <= end else f"global heap object past its collection at byte {off}"
 
 
-def check_heaps(path: Path) -> None:
-    """ResultsError if a global heap collection of an HDF5 file is damaged in a way that
-    makes libhdf5 loop forever (a free-space object that does not reach the end of its
-    collection); a structural scan for the files that have no checksum sidecar."""
+def damaged_heaps(path: Path) -> list[tuple[int, str]]:
+    """(byte offset, problem) of every global heap collection of an HDF5 file that is
+    damaged in a way that makes libhdf5 loop forever (a free-space object that does not reach
+    the end of its collection, an object past it); a structural scan, no HDF5 call."""
     import mmap
 
+    found: list[tuple[int, str]] = []
     with open(path, "rb") as fh:
         if os.fstat(fh.fileno()).st_size == 0:
-            return
+            return found
         with mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as data:
             off = data.find(_GCOL)
             while off >= 0:
                 problem = _heap_damage(data, off) if off + 16 <= len(data) else None
                 if problem:
-                    raise ResultsError(f"damaged results file {path}: {problem}")
+                    found.append((off, problem))
                 off = data.find(_GCOL, off + 1)
+    return found
+
+
+def check_heaps(path: Path) -> None:
+    """ResultsError if a global heap collection of an HDF5 file is damaged in a way that
+    makes libhdf5 loop forever (:func:`damaged_heaps`); for the files that have no checksum
+    sidecar."""
+    found = damaged_heaps(path)
+    if found:
+        raise ResultsError(f"damaged results file {path}: {found[0][1]}")

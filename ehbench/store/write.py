@@ -38,7 +38,12 @@ class Writer:
     """
 
     def __init__(
-        self, out: Path, listings: Sequence[Listing], keep: frozenset[str], session: int
+        self,
+        out: Path,
+        listings: Sequence[Listing],
+        keep: frozenset[str],
+        session: int,
+        stale: Sequence[Listing] = (),
     ) -> None:
         self.out = out
         self.tmp = beside(out, ".tmp", hidden=True)
@@ -48,6 +53,7 @@ class Writer:
             self.listed.setdefault(item.run_id, item)
         self.keep = set(keep)
         self.session = session
+        self.stale = {x.run_id: x for x in stale if x.run_id not in self.listed}  # salvage
         self._f: h5py.File | None = None
         self._rows: dict[str, tuple] = {}  # run_id -> (status, message, metrics, verdict)
         self._stale: list[tuple] = []  # /stale rows of kept runs no longer listed
@@ -76,15 +82,20 @@ class Writer:
         return f
 
     def add(self, res: RunResult) -> None:
-        """Write one run (a run the listing does not hold is ignored)."""
-        if res.run_id not in self.listed:
+        """Write one run (a run neither the listing nor ``stale`` holds is ignored)."""
+        item = self.listed.get(res.run_id) or self.stale.get(res.run_id)
+        if item is None:
             return
         f = self._f if self._f is not None else self._open()
         runs = f["runs"]
         if res.run_id in runs:
             del runs[res.run_id]
         assert self._runs is not None
-        self._runs.run(runs, self.listed[res.run_id], res)
+        self._runs.run(runs, item, res)
+        if res.run_id not in self.listed and res.run_id not in self._rows:
+            i = item
+            self._stale.append((i.study, i.position, i.label, i.run_id, i.controller,
+                                json.dumps(i.params), json.dumps(i.given)))  # fmt: skip
         self._rows[res.run_id] = (res.status, res.message, res.metrics, result_verdict(res))
 
     def commit(self, root: dict[str, Any], sessions: list[dict[str, Any]]) -> int:
