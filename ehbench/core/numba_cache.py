@@ -8,6 +8,11 @@ CLI or the store does not recompile the kernels). It must run before numba compi
 anything, so ``ehbench/__init__.py`` calls :func:`configure` first. It does not import numba
 (``import ehbench`` stays cheap): numba reads ``NUMBA_CACHE_DIR`` when it is first imported,
 and only a numba imported before ehbench needs ``numba.config.CACHE_DIR`` set as well.
+
+The first compile takes about 10 s; :func:`announce_compile` prints one line on stderr (a
+terminal) about it, at most once per process and never in a worker (:func:`silence`), when
+the simulator finds its cache for the current source hash empty
+(:func:`ehbench.sim.simulate.compile_notice`).
 """
 
 from __future__ import annotations
@@ -42,3 +47,26 @@ def configure() -> str:
     if numba is not None:  # imported before ehbench: it has read the variable already
         numba.config.CACHE_DIR = target
     return target
+
+
+NOTICE = "ehbench: compiling the simulator once (about 10 s; cached afterwards)"
+_said = False  # the notice was printed (or silenced) in this process
+
+
+def silence() -> None:
+    """No compile notice in this process (a worker: the parent says it once)."""
+    global _said
+    _said = True
+
+
+def announce_compile() -> None:
+    """Print :data:`NOTICE` on stderr, once per process (none after :func:`silence`), if
+    stderr is a terminal; ``EHBENCH_COMPILE_NOTICE=1`` prints it anyway, ``=0`` never (so
+    that captured stderr, in tests and pipelines, holds only what a command reports)."""
+    global _said
+    if _said:
+        return
+    _said = True
+    wanted = os.environ.get("EHBENCH_COMPILE_NOTICE", "")
+    if wanted == "1" or (wanted != "0" and sys.stderr.isatty()):
+        print(NOTICE, file=sys.stderr, flush=True)

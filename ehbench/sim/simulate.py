@@ -12,11 +12,14 @@ over [t_k, t_k + delay Ts), the new one from then to t_k+1; delay 1 is one full 
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numba import njit
 
 from ehbench.control import CONTROLLERS, DesignContext
 from ehbench.control.dispatch import control_step
+from ehbench.core.numba_cache import announce_compile
 from ehbench.rig import model as m
 from ehbench.rig.sensors import initial_io, measure, pack_sensors
 from ehbench.rig.signals import N_SIGNALS, Y_DFD, Y_FD, Y_PB, Y_PT, Y_T, Y_TS, Y_V, Y_X
@@ -225,8 +228,30 @@ def _state_scale(case: Case) -> np.ndarray:
     return s
 
 
+def _cache_empty(kernel: Any) -> bool:
+    """Whether a cached kernel has nothing compiled for this process to load: not compiled
+    here yet and its numba cache index (for the current source hash and file stamp) empty or
+    absent. numba's index is read through its cache object; any failure there says False
+    (no notice rather than a wrong one)."""
+    if kernel.signatures:
+        return False
+    try:
+        return not kernel._cache._cache_file._load_index()
+    except Exception:  # noqa: BLE001 - numba internals changed: stay silent
+        return False
+
+
+def compile_notice(integrator: str = "rk4") -> None:
+    """One line on stderr before the first compile of the simulator in this process
+    (:func:`ehbench.core.numba_cache.announce_compile`); nothing if it is cached."""
+    if _cache_empty(closed_loop if integrator == "rk4" else _rhs_array):
+        announce_compile()
+
+
 def simulate(case: Case) -> Trajectory:
-    """Run one case and return its Trajectory; an unstable run stops early with its status."""
+    """Run one case and return its Trajectory; an unstable run stops early with its status.
+    The first call in a process with an empty kernel cache says so on stderr (about 10 s)."""
+    compile_notice(case.sim.integrator)
     entry = CONTROLLERS[case.controller_kind]
     Ts = case.sim.Ts
     n = int(round(case.sim.duration / Ts)) + 1

@@ -29,10 +29,12 @@ from typing import TYPE_CHECKING, Any
 from threadpoolctl import threadpool_limits
 
 from ehbench import store
+from ehbench.core import numba_cache
 from ehbench.core.clock import now_iso
 from ehbench.sim.case import Case
 from ehbench.sim.evaluate import evaluate
 from ehbench.sim.metrics import ALL_METRIC_KEYS
+from ehbench.sim.simulate import compile_notice
 from ehbench.sim.verdict import ERROR as VERDICT_ERROR
 from ehbench.sim.verdict import run_verdict
 from ehbench.store import Journal, ResultsError, RunResult, TraceOptions
@@ -102,11 +104,17 @@ def run_case(run_id: str, case: Case, traces: TraceOptions) -> RunResult:
 
 
 def run_chunk(
-    items: Sequence[tuple[str, Case]], traces: TraceOptions, in_worker: bool = False
+    items: Sequence[tuple[str, Case]],
+    traces: TraceOptions,
+    in_worker: bool = False,
+    quiet: bool = False,
 ) -> list[RunResult]:
     """Run a chunk of (run_id, case) with one BLAS/OpenMP thread, so that a run gives the
-    same bits in this process, a loky worker and a dask worker; a worker ignores Ctrl-C (the
-    parent stops the pool)."""
+    same bits in this process, a loky worker and a dask worker; a loky worker
+    (``in_worker``) ignores Ctrl-C (the parent stops the pool). A worker (``in_worker`` or
+    ``quiet``: dask) prints no compile notice: the parent says it once."""
+    if in_worker or quiet:
+        numba_cache.silence()
     if in_worker:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     with threadpool_limits(limits=1):
@@ -241,6 +249,8 @@ def _run(
         n_stored=plan.n_stored,
     )
     items = [(c.run_id, c.case) for c in plan.todo]
+    if plan.n_jobs > 1 or pool is not None:  # the workers compile: the parent says it once
+        compile_notice(items[0][1].sim.integrator if items else "rk4")
     chunks = split(items, chunk_sizes(len(items), plan.chunk, plan.n_jobs, options.chunk_size > 0))
     if progress is not None:
         progress.start(spec.name, plan.known["n_unique"], plan.known["n_skipped"], plan.n_jobs)
@@ -298,7 +308,7 @@ def _drive(
     results_stream = (
         stream(chunks, options.traces, n_jobs)
         if pool is None
-        else pool.stream(run_chunk, [(chunk, options.traces) for chunk in chunks])
+        else pool.stream(run_chunk, [(chunk, options.traces, False, True) for chunk in chunks])
     )
     last = time.perf_counter()
     interrupted = stopped = False
