@@ -12,8 +12,11 @@ Layout (``docs/results-format.md``)::
                             attr channels
     /index                  one row per listed case: study, position, label, run_id,
                             controller, params (JSON), given (JSON)
-    /metrics                one row per run: run_id, status, verdict, message, one column per
-                            metric (files written before verdicts: no verdict column)
+    /stale                  (only if any) the same columns for the stored runs the spec no
+                            longer lists: kept until ``ehbench run --prune``
+    /metrics                one row per stored run (stale ones too): run_id, status,
+                            verdict, message, one column per metric (files written before
+                            verdicts: no verdict column)
     /analysis/<study>       the analysis of a sampled study (:mod:`ehbench.store.analysis_io`)
 """
 
@@ -38,6 +41,8 @@ CHUNK_SAMPLES = 8192  #: samples per chunk along time
 DEFLATE_LEVEL = 1  #: zlib level; the RLE strategy suits byte-shuffled floats (fast)
 ERROR = "error"
 ANALYSIS_GROUP = "analysis"
+STALE = "stale"  #: the table of stored runs that the spec no longer lists
+SUFFIXES = (".h5", ".hdf5")  #: what a results file's name ends with
 
 
 class ResultsError(EhbenchError, ValueError):
@@ -62,14 +67,25 @@ def lock_path(out: Path) -> Path:
     return beside(out, ".lock")
 
 
+def check_suffix(out: Path, what: str = "output") -> None:
+    """ResultsError if ``out`` does not end in ``.h5`` or ``.hdf5`` (``run -o x.csv`` would
+    otherwise write HDF5 under a CSV name)."""
+    out = Path(out)
+    if out.suffix.lower() not in SUFFIXES:
+        raise ResultsError(
+            f"{what} {out}: a results file is HDF5, its name must end in .h5 or .hdf5"
+        )
+
+
 def check_writable(out: Path, what: str = "output") -> None:
     """ResultsError, before anything is written, if ``out`` cannot become a results file: it
-    is a directory, a parent on its path is a regular file, or the nearest existing parent
-    directory is not writable (permissions, a read-only file system, an immutable directory:
-    ``os.access``, which also holds for root)."""
+    is a directory, its name does not end in ``.h5``/``.hdf5``, a parent on its path is a
+    regular file, or the nearest existing parent directory is not writable (permissions, a
+    read-only file system, an immutable directory: ``os.access``, which also holds for root)."""
     out = Path(out)
     if out.is_dir():
         raise ResultsError(f"{what} {out}: is a directory, expected a results file (.h5)")
+    check_suffix(out, what)
     probe = out.parent
     while not probe.exists() and probe != probe.parent:
         probe = probe.parent

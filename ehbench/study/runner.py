@@ -29,13 +29,16 @@ from typing import TYPE_CHECKING, Any
 from threadpoolctl import threadpool_limits
 
 from ehbench import store
+from ehbench.core import numba_cache
 from ehbench.core.clock import now_iso
 from ehbench.sim.case import Case
 from ehbench.sim.evaluate import evaluate
 from ehbench.sim.metrics import ALL_METRIC_KEYS
+from ehbench.sim.simulate import compile_notice
 from ehbench.sim.verdict import ERROR as VERDICT_ERROR
 from ehbench.sim.verdict import run_verdict
 from ehbench.store import Journal, ResultsError, RunResult, TraceOptions
+from ehbench.store.layout import check_suffix
 from ehbench.study.backends import DaskPool, loky_stream, open_pool
 from ehbench.study.options import (
     Progress,
@@ -101,11 +104,17 @@ def run_case(run_id: str, case: Case, traces: TraceOptions) -> RunResult:
 
 
 def run_chunk(
-    items: Sequence[tuple[str, Case]], traces: TraceOptions, in_worker: bool = False
+    items: Sequence[tuple[str, Case]],
+    traces: TraceOptions,
+    in_worker: bool = False,
+    quiet: bool = False,
 ) -> list[RunResult]:
     """Run a chunk of (run_id, case) with one BLAS/OpenMP thread, so that a run gives the
-    same bits in this process, a loky worker and a dask worker; a worker ignores Ctrl-C (the
-    parent stops the pool)."""
+    same bits in this process, a loky worker and a dask worker; a loky worker
+    (``in_worker``) ignores Ctrl-C (the parent stops the pool). A worker (``in_worker`` or
+    ``quiet``: dask) prints no compile notice: the parent says it once."""
+    if in_worker or quiet:
+        numba_cache.silence()
     if in_worker:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     with threadpool_limits(limits=1):
@@ -173,6 +182,7 @@ def run_study(
     out = Path(out)
     if out.is_dir():
         raise ResultsError(f"{out}: is a directory; give a file such as {out / spec.name}.h5")
+    check_suffix(out, "-o")  # before anything is written
     out.parent.mkdir(parents=True, exist_ok=True)
     with store.lock(out), open_pool(options.backend, options.scheduler, options.n_jobs) as pool:
         out.with_name(f".{out.name}.tmp").unlink(missing_ok=True)  # a killed commit's leftover
@@ -200,6 +210,9 @@ def _plan(
     chunk = resolve_chunk(options.chunk_size, todo_cases, n_jobs)
     stored = set(info["runs"]) if info else set()
     listed_ids = {x.run_id for x in listings}
+    keep = frozenset(stored if not options.prune else stored & listed_ids)
+    keep = keep if current(info) else frozenset()
+    stale = keep - listed_ids  # kept, no longer listed: nothing is lost without --prune
     known = dict(
         out=out,
         n_listed=len(listed),
@@ -208,10 +221,10 @@ def _plan(
         n_recovered=n_recovered,
         n_jobs=n_jobs,
         chunk_size=chunk,
-        n_dropped=len(stored - listed_ids),
+        n_dropped=len(stored - listed_ids - stale),
+        n_stale=len(stale),
     )
-    keep = frozenset(stored & listed_ids) if current(info) else frozenset()
-    needed = bool(todo) or index_changed(info, listings, stored)
+    needed = bool(todo) or index_changed(info, listings, stale)
     sessions = info["sessions"] if info else []
     return _Plan(out, listings, todo, n_jobs, chunk, keep, sessions, known,
                  len(stored & listed_ids), needed)  # fmt: skip
@@ -233,9 +246,11 @@ def _run(
         Journal.create(plan.out, session),
         store.Writer(plan.out, plan.listings, plan.keep, len(sessions) - 1),
         labels={c.run_id: c.label for c in plan.todo},
-        n_stored=len(plan.keep),
+        n_stored=plan.n_stored,
     )
     items = [(c.run_id, c.case) for c in plan.todo]
+    if plan.n_jobs > 1 or pool is not None:  # the workers compile: the parent says it once
+        compile_notice(items[0][1].sim.integrator if items else "rk4")
     chunks = split(items, chunk_sizes(len(items), plan.chunk, plan.n_jobs, options.chunk_size > 0))
     if progress is not None:
         progress.start(spec.name, plan.known["n_unique"], plan.known["n_skipped"], plan.n_jobs)
@@ -293,7 +308,7 @@ def _drive(
     results_stream = (
         stream(chunks, options.traces, n_jobs)
         if pool is None
-        else pool.stream(run_chunk, [(chunk, options.traces) for chunk in chunks])
+        else pool.stream(run_chunk, [(chunk, options.traces, False, True) for chunk in chunks])
     )
     last = time.perf_counter()
     interrupted = stopped = False
