@@ -166,8 +166,8 @@ def print_summary(s: RunSummary) -> None:
         con.print(f"verdicts: {store.format_counts(s.verdicts)}")
     if s.n_recovered:
         con.print(f"recovered {plural(s.n_recovered, 'run')} from an interrupted run")
-    if s.n_dropped:
-        con.print(f"dropped {plural(s.n_dropped, 'run')} no longer in the spec")
+    for note in s.store_notes:
+        con.print(note)
     for rid, label, msg in s.errors[:20]:
         con.print(f"[red]error[/] {rid} {label}: {msg}")
     if len(s.errors) > 20:
@@ -209,6 +209,10 @@ def print_show(path: Path) -> None:
         f"{counts['unstable']}, error {counts['error']}"
     )
     con.print(f"verdicts: {store.format_counts(store.verdict_counts(records))}")
+    stale = store.stale_runs(path)
+    if stale:
+        con.print(f"stale: {plural(len(stale), 'run')} no longer in the spec, kept (ehbench run "
+                  "--prune drops them; the report and regress ignore them)")  # fmt: skip
     holder = store.lock_holder(path)
     if holder:
         con.print(f"[yellow]a run is in progress ({holder}); this is its last commit[/]")

@@ -5,7 +5,6 @@ with every parameter, ``run --prune`` and ``--salvage``."""
 from __future__ import annotations
 
 import csv
-import dataclasses
 import io
 import json
 import math
@@ -26,7 +25,6 @@ from ehbench import __version__, console, store
 from ehbench.cli import app
 from ehbench.cli.studies import AUTO_SERIAL_HELP_S
 from ehbench.study import schedule
-from ehbench.study.options import RunOptions
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = """\
@@ -312,25 +310,17 @@ def test_run_prune_reaches_the_options(results, monkeypatch, tmp_path):
 
     monkeypatch.setattr("ehbench.study.runner.run_study", fake_run)
     r = _invoke("run", spec, "-o", tmp_path / "p.h5", "--prune")
-    if "prune" in {f.name for f in dataclasses.fields(RunOptions)}:
-        assert r.exit_code == 130 and seen["opts"].prune is True
-        _invoke("run", spec, "-o", tmp_path / "p.h5")
-        assert seen["opts"].prune is False
-    else:  # before the library has the field: refused, not ignored
-        assert r.exit_code == 2 and "--prune: this ehbench cannot prune" in r.stderr
-        assert _invoke("run", spec, "-o", tmp_path / "p.h5").exit_code == 130
+    assert r.exit_code == 130 and seen["opts"].prune is True
+    _invoke("run", spec, "-o", tmp_path / "p.h5")
+    assert seen["opts"].prune is False
 
 
 @pytest.mark.parametrize("command", ["show", "metrics"])
-def test_salvage_calls_the_store(results, monkeypatch, tmp_path, command):
+def test_salvage_copies_the_readable_runs(results, tmp_path, command):
+    """--salvage OUT: store.salvage copies every readable run into a new file and says so."""
     _, a, _ = results
-    calls = []
-
-    def fake(path, out):
-        calls.append((Path(path), Path(out)))
-        return "salvaged 2 of 2 runs"
-
-    monkeypatch.setattr(store, "salvage", fake, raising=False)
-    r = _invoke(command, a, "--salvage", tmp_path / "s.h5")
+    out = tmp_path / "s.h5"
+    r = _invoke(command, a, "--salvage", out)
     assert r.exit_code == 0, r.output
-    assert calls == [(a, tmp_path / "s.h5")] and "salvaged 2 of 2 runs" in r.stdout
+    assert out.is_file() and str(out) in r.stdout
+    assert [x.run_id for x in store.read_table(out)] == [x.run_id for x in store.read_table(a)]

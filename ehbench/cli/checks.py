@@ -30,6 +30,7 @@ def onset(
     import time
 
     from ehbench.store import ResultsError, inspect_output, lock, read_onset, write_onset
+    from ehbench.store.layout import check_suffix
     from ehbench.study.spec import load_spec
 
     loaded = load_spec(spec, set_ or [])
@@ -38,6 +39,7 @@ def onset(
     if out is None:
         results, reused = _onset_results(templates, {})
     else:
+        check_suffix(out, "-o")
         info = inspect_output(out)
         if info is None:
             raise ResultsError(f"{out}: no such results file (run the study first: "

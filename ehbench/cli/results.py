@@ -14,7 +14,6 @@ from ehbench.cli._app import (
     SalvageOpt,
     StudyOpt,
     app,
-    fail,
     one_format,
     out_opt,
 )
@@ -24,11 +23,8 @@ def salvage(results: Path, out: Path) -> None:
     """``--salvage OUT``: what :func:`ehbench.store.salvage` could copy, printed."""
     from ehbench import store
 
-    fn = getattr(store, "salvage", None)
-    if fn is None:
-        fail(f"--salvage {out}: this ehbench cannot salvage (no ehbench.store.salvage)")
-    report = fn(results, out)
-    typer.echo(report if isinstance(report, str) else str(report))
+    for line in store.salvage(results, out).lines():
+        typer.echo(line)
 
 
 @app.command()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from pathlib import Path
 from typing import Annotated, Any
@@ -85,15 +84,9 @@ def analyse_sampled(spec: Any, out: Path) -> list[str]:
 
 
 def run_options(**kwargs: Any) -> Any:
-    """``RunOptions`` from the flags; ``prune`` passed only where the library knows it (a
-    ``prune=True`` it does not know is an error, not silently dropped)."""
+    """``RunOptions`` from the flags."""
     from ehbench.study.runner import RunOptions
 
-    known = {f.name for f in dataclasses.fields(RunOptions)}
-    if not kwargs.get("prune"):
-        kwargs.pop("prune", None)
-    elif "prune" not in known:
-        fail("--prune: this ehbench cannot prune (RunOptions has no prune field)")
     return RunOptions(**kwargs)
 
 
