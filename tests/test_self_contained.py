@@ -8,7 +8,8 @@ import subprocess
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-OUTSIDE = re.compile(r"\.\./shared|shared/(CLAIMS|RIG-NOTES|DESIGN)\.md|shared/paper")
+_FOLDER = "sha" + "red"  # spelt in two parts so that this file does not match itself
+OUTSIDE = re.compile(rf"\.\./{_FOLDER}|{_FOLDER}/(CLAIMS|RIG-NOTES|DESIGN)\.md|{_FOLDER}/paper")
 
 
 def _tracked() -> list[Path]:
@@ -19,10 +20,9 @@ def _tracked() -> list[Path]:
 
 
 def test_no_tracked_file_points_outside_the_repository():
-    this = Path(__file__).resolve()
     hits = []
     for path in _tracked():
-        if path.resolve() == this or not path.is_file() or path.suffix in {".h5", ".png"}:
+        if not path.is_file() or path.suffix in {".h5", ".png"}:
             continue
         text = path.read_text(errors="ignore")
         hits += [f"{path.relative_to(ROOT)}:{n}" for n, line in enumerate(text.splitlines(), 1)
@@ -31,7 +31,7 @@ def test_no_tracked_file_points_outside_the_repository():
 
 
 def test_the_checker_finds_a_pointer():
-    assert OUTSIDE.search("see `../shared/RIG-NOTES.md`")
+    assert OUTSIDE.search(f"see `../{_FOLDER}/RIG-NOTES.md`")
     assert not OUTSIDE.search("see docs/rig-notes.md")
 
 
