@@ -83,13 +83,6 @@ def analyse_sampled(spec: Any, out: Path) -> list[str]:
         return gsa.refresh(out, designs)
 
 
-def run_options(**kwargs: Any) -> Any:
-    """``RunOptions`` from the flags."""
-    from ehbench.study.runner import RunOptions
-
-    return RunOptions(**kwargs)
-
-
 @app.command(also=(ValueError,))
 def run(
     spec: SpecArg,
@@ -127,15 +120,15 @@ def run(
     from ehbench.store.layout import check_writable
     from ehbench.study.backends import check
     from ehbench.study.groups import check_size
-    from ehbench.study.runner import run_study
+    from ehbench.study.runner import RunOptions, run_study
     from ehbench.study.spec import load_spec
 
     loaded = load_spec(spec, set_ or [], max_cases)
     check_size(loaded)  # before the output is touched
     trace_opts = TraceOptions(traces, channels, float32)  # ValueError: reported (also=)
-    opts = run_options(n_jobs=jobs, force=force, fail_fast=fail_fast, traces=trace_opts,
-                       chunk_size=chunk, commit_every=commit_every, backend=backend,
-                       scheduler=scheduler, prune=prune)  # fmt: skip
+    opts = RunOptions(n_jobs=jobs, force=force, fail_fast=fail_fast, traces=trace_opts,
+                      chunk_size=chunk, commit_every=commit_every, backend=backend,
+                      scheduler=scheduler, prune=prune)  # fmt: skip
     check(backend, scheduler)
     target = out if out is not None else Path("results") / f"{loaded.name}.h5"
     check_writable(target, "-o" if out is not None else "output")

@@ -304,6 +304,16 @@ def window_bounds(event: StepEvent, t_end: float) -> tuple[float, float]:
     return start, stop
 
 
+def window_mask(t: np.ndarray, event: StepEvent, t_end: float) -> np.ndarray | None:
+    """Samples of ``t`` inside the event's window (its ends widened by 1e-6 of a sample
+    period), or None if fewer than two fall inside. Shared with ``ehbench.sim.verdict``."""
+    start, stop = window_bounds(event, t_end)
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    eps = 1e-6 * dt
+    inside = (t >= start - eps) & (t <= stop + eps)
+    return inside if np.count_nonzero(inside) >= 2 else None
+
+
 def _window(
     t: np.ndarray,
     arrays: tuple[np.ndarray, ...],
@@ -312,12 +322,11 @@ def _window(
 ) -> _Window | None:
     """The event's window, or None if fewer than two samples fall inside it."""
     t, F, F_ref, i, x = _valid(t, *arrays)
-    start, stop = window_bounds(event, t_end)
-    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
-    eps = 1e-6 * dt
-    inside = (t >= start - eps) & (t <= stop + eps)
-    if np.count_nonzero(inside) < 2:
+    inside = window_mask(t, event, t_end)
+    if inside is None:
         return None
+    stop = window_bounds(event, t_end)[1]
+    dt = float(np.median(np.diff(t)))
     complete = bool(t[-1] >= stop - 0.5 * dt)
     cut = (t[inside], F[inside], F_ref[inside], i[inside], x[inside])
     return _Window(*cut, t_stop=stop, complete=complete)

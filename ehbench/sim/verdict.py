@@ -42,7 +42,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ehbench.sim.metrics import SS_FRACTION, SS_MAX, window_bounds
+from ehbench.sim.metrics import SS_FRACTION, SS_MAX, window_bounds, window_mask
 from ehbench.sim.trajectory import Trajectory
 
 if TYPE_CHECKING:  # the store imports VERDICTS from here; it needs no Case (rig, control)
@@ -122,17 +122,14 @@ def event_parts(
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """Boolean masks over ``t`` of an event's transition and steady window.
 
-    The window is that of the metrics (``ehbench.sim.metrics.window_bounds``, samples
-    within 1e-6 of a period of its ends); its steady window is its last
-    ``min(SS_FRACTION (stop - start), SS_MAX)`` seconds before the last sample inside,
-    the transition the samples before. None if fewer than two samples fall inside.
+    The window is that of the metrics (``ehbench.sim.metrics.window_mask``); its steady
+    window is its last ``min(SS_FRACTION (stop - start), SS_MAX)`` seconds before the last
+    sample inside, the transition the samples before. None if fewer than two samples fall inside.
     """
-    start, stop = window_bounds(event, t_end)
-    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
-    eps = 1e-6 * dt
-    inside = (t >= start - eps) & (t <= stop + eps)
-    if np.count_nonzero(inside) < 2:
+    inside = window_mask(t, event, t_end)
+    if inside is None:
         return None
+    start, stop = window_bounds(event, t_end)
     t_last = float(t[inside][-1])
     steady = inside & (t >= t_last - min(SS_FRACTION * (stop - start), SS_MAX))
     return inside & ~steady, steady
