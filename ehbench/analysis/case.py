@@ -7,6 +7,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from ehbench.core import mappings
 from ehbench.reference import REFERENCES, StepEvent
 
 
@@ -31,11 +32,5 @@ def apply_event(case: Mapping[str, Any]) -> StepEvent | None:
 
 def flatten(prefix: str, d: Mapping[str, Any]) -> dict[str, float]:
     """The numbers of a nested mapping by dotted key under ``prefix`` (booleans left out)."""
-    out: dict[str, float] = {}
-    for k, v in d.items():
-        key = f"{prefix}.{k}"
-        if isinstance(v, Mapping):
-            out.update(flatten(key, v))
-        elif isinstance(v, (int, float)) and not isinstance(v, bool):
-            out[key] = float(v)
-    return out
+    return {k: float(v) for k, v in mappings.flatten(d, prefix).items()
+            if isinstance(v, (int, float)) and not isinstance(v, bool)}  # fmt: skip
