@@ -266,11 +266,20 @@ def render(source: Path = SOURCE) -> str:
         "",
         "groups:",
     ]
+    return "\n".join(lines + group_lines(doc, vs)) + "\n"
+
+
+def group_lines(doc: dict, vs: Sequence[Variant], groups: Sequence[str] = GROUPS) -> list[str]:
+    """The YAML lines of the ``groups:`` block: each claim group of ``doc`` (a loaded
+    robustness.yaml) repeated per variant as ``<group>@<variant>``, the variant's keys in a
+    shared ``set:`` anchor and each group's ``vary:`` anchored at the first (nominal) set.
+    Shared with experiments/make_claims_map.py."""
+    lines: list[str] = []
     for v in vs:
         lines.append(f"  # --- @{v.name}: {v.comment}")
         if v.note:
             lines.append(f"  #     {v.note}")
-        for k, group in enumerate(GROUPS):
+        for k, group in enumerate(groups):
             body = doc["groups"][group]
             lines.append(f"  {group}@{v.name}:")
             if "mode" in body:
@@ -290,7 +299,7 @@ def render(source: Path = SOURCE) -> str:
                 lines += [f"      {key}: {_flow(val)}" for key, val in body["vary"].items()]
             else:
                 lines.append(f"    vary: *{_anchor(group)}")
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 def main(argv: Sequence[str] | None = None) -> int:
