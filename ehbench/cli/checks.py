@@ -16,7 +16,9 @@ from ehbench.cli._app import JsonOpt, MdOpt, ResultsArg, SetOpt, app, fail, out_
 def onset(
     spec: Annotated[
         Path,
-        typer.Argument(metavar="SPEC", help="Study spec (YAML) with a ko group (ko_alt too)."),
+        typer.Argument(
+            metavar="SPEC", help="Study spec (YAML) with a ko group (ko_alt, ko@<variant> too)."
+        ),
     ],
     out: Annotated[
         Path | None, out_opt("Store the results in /onset of this results file.")
@@ -25,8 +27,9 @@ def onset(
     force: Annotated[bool, typer.Option("--force", help="Search again, even if stored.")] = False,
     set_: SetOpt = None,
 ) -> None:
-    """The onset gain k_onset of the NLC for each claim set: the smallest k_o that overshoots
-    by more than 2 % or oscillates or is not ok, bisected to 1 % (docs/onset.md)."""
+    """The onset gain k_onset of the NLC for each claim set (ko, ko_alt, ko@<variant>): the
+    smallest k_o that overshoots by more than 2 % or oscillates or is not ok, bisected to 1 %
+    (docs/onset.md)."""
     import time
 
     from ehbench.store import ResultsError, inspect_output, lock, read_onset, write_onset
@@ -64,20 +67,28 @@ def onset(
 
 
 def _onset_templates(loaded: Any) -> dict[str, tuple[str, Any]]:
-    """Claim-set suffix -> (ko group name, template Case) of a spec; OnsetError if none."""
-    from ehbench.analysis.claims import SET_SUFFIXES
+    """Claim-set suffix -> (ko group name, template Case) of a spec, for every claim set with
+    a ko group: '' and '_alt' first, then the rig variants (``ko@<variant>``,
+    ``ko_alt@<variant>``) in spec order; OnsetError if none."""
+    from ehbench.analysis.claims import SET_SUFFIXES, parse_set
     from ehbench.study.groups import expand
     from ehbench.tune.onset import OnsetError, template_of
 
-    cases = expand(loaded)
-    templates = {}
-    for suffix in SET_SUFFIXES:
-        members = [c.case for c in cases if c.study == f"ko{suffix}"]
-        if members:
-            templates[suffix] = (f"ko{suffix}", template_of(members, f"ko{suffix}"))
+    members: dict[str, list[Any]] = {s: [] for s in SET_SUFFIXES}
+    for c in expand(loaded):
+        parsed = parse_set(c.study)
+        if parsed is not None and parsed[0] == "ko":
+            members.setdefault(parsed[1], []).append(c.case)
+    templates = {
+        suffix: (f"ko{suffix}", template_of(cases, f"ko{suffix}"))
+        for suffix, cases in members.items()
+        if cases
+    }
     if not templates:
         groups = " or ".join(f"'ko{s}'" for s in SET_SUFFIXES)
-        raise OnsetError(f"spec {loaded.name!r}: no group {groups} (varying controller.k_o)")
+        raise OnsetError(
+            f"spec {loaded.name!r}: no group {groups} (or ko@<variant>) varying controller.k_o"
+        )
     return templates
 
 
