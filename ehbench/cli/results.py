@@ -93,6 +93,12 @@ def report(
             help="Add the trend figure of this nightly metrics history (JSON lines).",
         ),
     ] = None,
+    no_figures: Annotated[
+        bool,
+        typer.Option(
+            "--no-figures", help="Tables, claims and the claims map only: draw no figure."
+        ),
+    ] = False,
 ) -> None:
     """Figures (Figs 4-8, sensitivity), metric tables, the claims table and index.html from a
     results file; reads the file only, never simulates (docs/report.md)."""
@@ -102,7 +108,7 @@ def report(
         if not quiet:
             typer.echo(f"report: {line}")
 
-    s = build_report(results, out, progress, history)
+    s = build_report(results, out, progress, history, figures=not no_figures)
     verdicts = "; ".join(f"claims{k or ''}: {v['holds']} hold, {v['does not hold']} do not, "
                          f"{v['undecided']} undecided" for k, v in s.claims.items())  # fmt: skip
     typer.echo(f"report: {s.out_dir / 'index.html'} ({len(s.files)} files, {s.elapsed_s:.1f} s)"

@@ -24,7 +24,7 @@ matplotlib.use("Agg")  # before anything draws; the report never needs a display
 
 from ehbench import store  # noqa: E402
 from ehbench.analysis import claims as cl  # noqa: E402
-from ehbench.report import html, tables  # noqa: E402
+from ehbench.report import html, matrix, tables  # noqa: E402
 from ehbench.report.cases import Reader, set_heading, set_name, verdict_counts  # noqa: E402
 from ehbench.report.drawing import Drawn, history_item, save  # noqa: E402
 from ehbench.report.plan import Item, plan  # noqa: E402
@@ -101,6 +101,7 @@ class _Read:
     drawn: list[Drawn]
     notes: list[str]
     set_headings: dict[str, str]
+    maps: list[matrix.MapMatrix]
 
 
 def _read_and_draw(
@@ -109,8 +110,10 @@ def _read_and_draw(
     out_dir: str | Path | None,
     history_path: str | Path | None,
     say: Progress,
+    figures: bool = True,
 ) -> tuple[Path, _Read]:
-    """Read the file, judge the claims and draw the figures; the output directory."""
+    """Read the file, judge the claims, infer the claims map and draw the figures (none with
+    ``figures=False``); the output directory."""
     records = store.read_table(f) if "index" in f else []
     prov = store.provenance(f)
     out = Path(out_dir) if out_dir is not None else Path("reports") / str(prov["spec_name"])
@@ -120,14 +123,36 @@ def _read_and_draw(
     say("judging the claims of docs/claims.md")
     infos, sets, claim_sets = judge(records, reader.case, store.read_onset(f))
     items, notes = plan(reader, records, sets, out)
-    drawn = _draw(items, say, notes)
-    drawn += sampled_figures(f, out, say)
+    if figures:
+        drawn = _draw(items, say, notes)
+        drawn += sampled_figures(f, out, say)
+    else:
+        drawn, notes = [], [f"figures not drawn ({len(items)} planned; ehbench report without "
+                            "--no-figures draws them)"]  # fmt: skip
     trend = history_item(history_path, out)
     if trend is not None:
         say("drawing the nightly metrics history")
         drawn.append(trend)
     headings = {s: set_heading(s, _first_case(reader, ev)) for s, ev in sets.items() if set_name(s)}
-    return out, _Read(records, prov, infos, claim_sets, drawn, notes, headings)
+    maps = _claims_map(reader, prov, sets, claim_sets)
+    return out, _Read(records, prov, infos, claim_sets, drawn, notes, headings, maps)
+
+
+def _claims_map(
+    reader: Reader,
+    prov: Mapping[str, Any],
+    sets: Mapping[str, cl.Evidence],
+    claim_sets: Mapping[str, list[cl.ClaimResult]],
+) -> list[matrix.MapMatrix]:
+    """The claims-map matrices of the stored spec (ehbench.report.matrix); [] without
+    rig variants. The preset's values come from the nominal set's (no keys) first case."""
+    if not tables.has_variants(claim_sets):
+        return []
+    text = str(prov.get("spec_text") or "")
+    keys = matrix.variant_keys(text)
+    nominal = next((s for s, k in keys.items() if not k and s in sets), None)
+    case = _first_case(reader, sets[nominal]) if nominal is not None else None
+    return matrix.claims_map(text, claim_sets, matrix.lookup(case) if case else None)
 
 
 def _first_case(reader: Reader, ev: cl.Evidence) -> Mapping[str, Any] | None:
@@ -143,7 +168,10 @@ def _write_files(out: Path, results_path: Path, r: _Read, t_start: float) -> lis
     files = [p for d in r.drawn for p in d.files]
     files.append(_write(out / "metrics.md", tables.metrics_markdown(mtables, results_path.name)))
     files.append(_write(out / "metrics.csv", tables.metrics_csv(r.records)))
-    files.append(_write(out / "claims.md", tables.claims_markdown(r.claim_sets, results_path.name)))
+    map_md = matrix.map_markdown(r.maps, r.claim_sets)
+    files.append(
+        _write(out / "claims.md", tables.claims_markdown(r.claim_sets, results_path.name, map_md))
+    )
     if not r.records:
         r.notes.append("the results file lists no runs")
     page = html.Page(
@@ -159,6 +187,7 @@ def _write_files(out: Path, results_path: Path, r: _Read, t_start: float) -> lis
         time.perf_counter() - t_start,
         verdict_counts(r.records),
         r.set_headings,
+        matrix.map_html(r.maps, r.claim_sets),
     )
     files.append(_write(out / "index.html", html.render(page)))
     return files
@@ -169,6 +198,7 @@ def build_report(
     out_dir: str | Path | None = None,
     progress: Progress | None = None,
     history_path: str | Path | None = None,
+    figures: bool = True,
 ) -> ReportSummary:
     """Write the report of a results file into ``out_dir`` (default ``reports/<spec>/``).
 
@@ -182,6 +212,9 @@ def build_report(
         Called with one line of text per item as it is drawn or written.
     history_path : path, optional
         A nightly metrics history (JSON lines); its trend figure is added when it has lines.
+    figures : bool
+        Draw the figures (default); False writes the tables, the claims and the claims map
+        only (fast for a study of many claim sets, e.g. experiments/claims_map.yaml).
 
     Returns
     -------
@@ -191,7 +224,7 @@ def build_report(
     say = progress or (lambda _msg: None)
     results_path = Path(results_path)
     with store.open_results(results_path) as f:
-        out, read = _read_and_draw(f, results_path, out_dir, history_path, say)
+        out, read = _read_and_draw(f, results_path, out_dir, history_path, say, figures)
     say("writing metrics.md, metrics.csv, claims.md, index.html")
     files = _write_files(out, results_path, read, t_start)
     return ReportSummary(

@@ -86,6 +86,7 @@ class Page:
     elapsed_s: float = float("nan")
     verdict_counts: Mapping[str, int] = field(default_factory=dict)
     set_headings: Mapping[str, str] = field(default_factory=dict)  #: suffix -> its reference
+    claims_map: str = ""  #: the claims-map matrices (HTML of ehbench.report.matrix.map_html)
 
 
 def esc(value: Any) -> str:
@@ -135,11 +136,14 @@ def _matrix(sets: Mapping[str, Sequence[ClaimResult]]) -> str:
 
 
 def _claims(
-    sets: Mapping[str, Sequence[ClaimResult]], headings: Mapping[str, str] | None = None
+    sets: Mapping[str, Sequence[ClaimResult]],
+    headings: Mapping[str, str] | None = None,
+    claims_map: str = "",
 ) -> str:
     if not sets:
         return "<p>No claim groups (comparison, ko, beta_e, cv, cl, ports) in the file.</p>"
-    parts = [_matrix(sets)] if has_variants(sets) else []
+    parts = [claims_map] if claims_map else []
+    parts += [_matrix(sets)] if has_variants(sets) else []
     for suffix, results in sets.items():
         c = counts(results)
         heading = (headings or {}).get(suffix, "")
@@ -309,7 +313,7 @@ def render(page: Page) -> str:
 <p class="muted">Each claim of docs/claims.md computed from the stored metrics; thresholds as
 written there. Step metrics are of the application of the step unless the claim says
 removal.</p>
-{_claims(page.claim_sets, page.set_headings)}
+{_claims(page.claim_sets, page.set_headings, page.claims_map)}
 <h2 id="figures">Figures</h2>
 {toc}
 {figures}

@@ -194,8 +194,12 @@ def claim_rows(results: Sequence[ClaimResult]) -> tuple[tuple[str, ...], ...]:
     return tuple(rows)
 
 
-def claims_markdown(sets: Mapping[str, Sequence[ClaimResult]], source: str) -> str:
-    """``claims.md``: per claim set, the count and the table."""
+def claims_markdown(
+    sets: Mapping[str, Sequence[ClaimResult]], source: str, claims_map: str = ""
+) -> str:
+    """``claims.md``: the claims map (``claims_map``, markdown of
+    :func:`ehbench.report.matrix.map_markdown`) if any, then per claim set, the count and
+    the table."""
     parts = [
         f"# The paper's claims on {source}",
         "",
@@ -206,6 +210,8 @@ def claims_markdown(sets: Mapping[str, Sequence[ClaimResult]], source: str) -> s
     ]
     if not sets:
         parts.append("No claim groups (comparison, ko, beta_e, cv, cl, ports) in the file.")
+    if claims_map:
+        parts += [claims_map, ""]
     if has_variants(sets):
         parts += [
             f"## {CALIBRATION_TITLE}",
