@@ -5,7 +5,7 @@ SPEC ?= experiments/robustness.yaml
 RESULTS ?= results/robustness.h5
 export NUMBA_CACHE_DIR ?= $(CURDIR)/.numba_cache
 
-.PHONY: install test bench report nightly calibration lint clean
+.PHONY: install test bench report nightly calibration claims-map lint clean
 
 $(VENV_STAMP): pyproject.toml
 	python3 -m venv .venv
@@ -54,6 +54,18 @@ calibration: $(VENV_STAMP)
 	$(PY) experiments/make_calibration.py
 	.venv/bin/ehbench run experiments/calibration.yaml -o results/calibration.h5
 	.venv/bin/ehbench report results/calibration.h5 -o reports/calibration/
+
+# The claims map (docs/claims-map.md): the claims over the plausible rigs, one rig parameter
+# at a time and on a small grid; experiments/claims_map.yaml is generated (and refreshed
+# here) by experiments/make_claims_map.py; the onset gain is searched per claim set; the
+# report draws the claims-by-parameter matrices and no trace figure (MAP_REPORT_FLAGS= to
+# draw them). Resumable like make report.
+MAP_REPORT_FLAGS ?= --no-figures
+claims-map: $(VENV_STAMP)
+	$(PY) experiments/make_claims_map.py
+	.venv/bin/ehbench run experiments/claims_map.yaml -o results/claims_map.h5
+	.venv/bin/ehbench onset experiments/claims_map.yaml -o results/claims_map.h5
+	.venv/bin/ehbench report results/claims_map.h5 -o reports/claims_map/ $(MAP_REPORT_FLAGS)
 
 lint: $(VENV_STAMP)
 	.venv/bin/ruff check ehbench tests benchmarks
