@@ -147,6 +147,9 @@ def test_axes_and_grid_are_inferred_from_the_set_keys():
     assert grid.grid == (("rig.specimen.K_s",), ("rig.friction.F_c", "rig.friction.F_s"))
     assert [c.suffix for c in grid.columns] == ["@a1f0", "@a1", "@f0", "@nominal"]
     assert mx.claims_map("name: x\ngroups: {ko: {vary: {}}}\n", _sets()) == []  # no variants
+    hose = "name: h\ngroups:\n  ko@nominal: {}\n  ko@off: {set: {rig.supply.lines: false}}\n"
+    (m,) = mx.claims_map(hose, {"@nominal": [], "@off": []}, lambda _k: True)
+    assert [c.label for c in m.columns] == ["False", "True (preset)"]
 
 
 def test_a_flipped_verdict_flips_its_cell_and_only_it():

@@ -242,7 +242,9 @@ def _axis_matrix(
             for s, k in members]  # fmt: skip
     if nominal is not None:
         si = _nominal_si(names, preset)
-        cols.append((si, Column(_preset_label(si, unit), nominal, (si,))))
+        switch = all(isinstance(k[names[0]], bool) for _, k in members) and not math.isnan(si)
+        label = f"{bool(si)}{NOMINAL_TAG}" if switch else _preset_label(si, unit)
+        cols.append((si, Column(label, nominal, (si,))))
     if all(not math.isnan(v) for v, _ in cols):
         cols.sort(key=lambda vc: vc[0])
     return MapMatrix(f"{_short(names)} ({_axis_title(names)})", names, tuple(c for _, c in cols))
