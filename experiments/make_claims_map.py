@@ -54,12 +54,14 @@ from make_calibration import (  # noqa: E402  (the calibration's machinery, shar
 HERE = Path(__file__).resolve().parent
 TARGET = HERE / "claims_map.yaml"
 STIFF, FRICTION = "K_s", "F_c"
+CHOICE = "choice"  #: the unit of a categorical axis (lo, hi unused)
 
 
 @dataclass(frozen=True)
 class MapAxis:
     """One axis of the map: a short name, its spec keys (all set to the same value), the
-    values tried as (point name, YAML value), the RIG-NOTES range [SI], SI unit, source."""
+    values tried as (point name, YAML value), the RIG-NOTES range [SI], SI unit, source.
+    Unit ``CHOICE``: a categorical key (e.g. a model name); no range, compared as text."""
 
     name: str
     what: str
@@ -79,6 +81,9 @@ def _ax(name, what, keys, values, lo, hi, unit, source) -> MapAxis:  # noqa: ANN
 # RIG-NOTES range). The physics' presliding parameters go here too, e.g.
 #   _ax("sigma0", "LuGre bristle stiffness", ("rig.friction.sigma_0",),
 #       (("sigma0_1e6", "1e6 N/m"), ...), lo, hi, "N/m", "docs/rig-notes.md: ..."),
+# and a model switch as a categorical axis (unit CHOICE, no range):
+#   _ax("friction", "friction model", ("rig.friction.model",), [("fric_tanh", "tanh")],
+#       0.0, 0.0, CHOICE, "tanh kept as an option (docs/model.md)"),
 AXES: tuple[MapAxis, ...] = (
     _ax(STIFF, "specimen stiffness K_s", ("rig.specimen.K_s",), [(f"Ks_{v}MN", f"{v} MN/m") for v in (1, 2, 3, 10, 20, 30)], 0.5e6, 30e6, "N/m", "specimen stiffness 0.5 to 30 MN/m (bonded neoprene pad)"),  # noqa: E501
     _ax(FRICTION, "Coulomb friction F_c (F_s = F_c: no Stribeck)", ("rig.friction.F_c", "rig.friction.F_s"), [(f"Fc_{v}N", f"{v} N") for v in (0, 10, 60, 100)], 0.0, 100.0, "N", "Coulomb friction well below 1 % of the 10 kN stall force"),  # noqa: E501
@@ -103,6 +108,8 @@ def _axis(name: str, axes: Sequence[MapAxis]) -> MapAxis:
 
 def _at_preset(ax: MapAxis, value: Any) -> bool:
     """Whether ``value`` is the preset's for every key of the axis."""
+    if ax.unit == CHOICE:
+        return all(str(value) == str(_preset_value(k)) for k in ax.keys)
     return all(_same(_si(value, ax.unit), _si(_preset_value(k), ax.unit)) for k in ax.keys)
 
 
@@ -110,6 +117,10 @@ def _points(ax: MapAxis) -> list[tuple[str, Any]]:
     """The axis's (point, value) pairs off the preset, each checked against its range."""
     out = []
     for name, value in ax.values:
+        if ax.unit == CHOICE:
+            if not _at_preset(ax, value):
+                out.append((name, value))
+            continue
         si = _si(value, ax.unit)
         if not (ax.lo - 1e-12 * abs(ax.lo) <= si <= ax.hi + 1e-12 * abs(ax.hi)):
             raise ValueError(f"{ax.what} = {value!r} is outside [{ax.lo:g}, {ax.hi:g}] {ax.unit}")
@@ -146,7 +157,7 @@ def variants(
         if bad:
             raise ValueError(f"GRID {axis_name}: {bad} not among the axis's points off the preset")
         coords.append([(ax, n, off[n]) for n in names])
-    for combo in itertools.product(*coords):
+    for combo in itertools.product(*coords) if coords else ():  # no GRID: no grid points
         out.append(
             Variant(
                 "-".join(n for _, n, _ in combo),

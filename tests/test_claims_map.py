@@ -91,6 +91,10 @@ def test_one_line_adds_an_axis(gen):
                     5.0, 20.0, "kg", "moving mass 5 to 20 kg")  # fmt: skip
     vs = gen.variants((*gen.AXES, extra), gen.GRID)
     assert [v.name for v in vs if v.sets == (("rig.actuator.m_p", "20 kg"),)] == ["mp_20kg"]
+    # a categorical axis: no range, the preset's own choice skipped (today's integrator)
+    pts = [("int_rk4", "rk4"), ("int_ref", "reference")]
+    choice = gen._ax("integ", "integrator", ("sim.integrator",), pts, 0.0, 0.0, gen.CHOICE, "")
+    assert [v.name for v in gen.variants((choice,), ())] == ["nominal", "int_ref"]
 
 
 # --- the matrices, from stored verdicts ------------------------------------------------------
@@ -150,6 +154,9 @@ def test_axes_and_grid_are_inferred_from_the_set_keys():
     hose = "name: h\ngroups:\n  ko@nominal: {}\n  ko@off: {set: {rig.supply.lines: false}}\n"
     (m,) = mx.claims_map(hose, {"@nominal": [], "@off": []}, lambda _k: True)
     assert [c.label for c in m.columns] == ["False", "True (preset)"]
+    model = "name: f\ngroups:\n  ko@nominal: {}\n  ko@t: {set: {rig.friction.model: tanh}}\n"
+    (m,) = mx.claims_map(model, {"@nominal": [], "@t": []}, lambda _k: "lugre")
+    assert [c.label for c in m.columns] == ["tanh", "lugre (preset)"]
 
 
 def test_a_flipped_verdict_flips_its_cell_and_only_it():

@@ -222,6 +222,14 @@ def claims_map(
     return out
 
 
+def _preset_raw(names: Sequence[str], preset: Callable[[str], Any] | None) -> Any:
+    """The preset's value of the first key as stored (None if unknown)."""
+    try:
+        return None if preset is None else preset(names[0])
+    except (KeyError, TypeError, ValueError):
+        return None
+
+
 def _nominal_si(names: Sequence[str], preset: Callable[[str], Any] | None) -> float:
     if preset is None:
         return math.nan
@@ -244,6 +252,9 @@ def _axis_matrix(
         si = _nominal_si(names, preset)
         switch = all(isinstance(k[names[0]], bool) for _, k in members) and not math.isnan(si)
         label = f"{bool(si)}{NOMINAL_TAG}" if switch else _preset_label(si, unit)
+        raw = _preset_raw(names, preset)
+        if math.isnan(si) and isinstance(raw, str):  # a categorical axis (a model name)
+            label = f"{raw}{NOMINAL_TAG}"
         cols.append((si, Column(label, nominal, (si,))))
     if all(not math.isnan(v) for v, _ in cols):
         cols.sort(key=lambda vc: vc[0])
