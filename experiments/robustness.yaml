@@ -120,3 +120,94 @@ groups:
     set: {<<: *alt, controller.kind: pid}
     vary:
       controller.Ki: {scale: [0.25]}
+
+  # --- the claim groups again on realistic sensors (issue 21) ---------------------------
+  # The transducers of experiments/identify.yaml (pressure noise 20 kPa, quantisation
+  # 530 Pa, LVDT noise 1 um), every case repeated over 8 noise seeds (groups.<name>.noise,
+  # docs/spec-format.md). The claims are judged on the ensemble-mean force of the 8 seeds and
+  # on each seed alone ("k of 8", docs/claims.md). No integrator_check: the integration
+  # tolerance is a property of the integrator, measured on the noise-free groups.
+  comparison_noisy:
+    mode: zip
+    set: &noisy {rig.sensors.p_noise: 20 kPa, rig.sensors.x_noise: 1 um,
+                 rig.sensors.p_quant: 530 Pa}
+    noise: &seeds {seeds: 8}
+    vary:
+      controller.kind: [nlc, pid, lsfi]
+  ko_noisy:
+    set: *noisy
+    noise: *seeds
+    vary:
+      controller.k_o: [250, 500, 750, 1000, 1500, 2000]
+  beta_e_noisy:
+    set: *noisy
+    noise: *seeds
+    vary:
+      controller.model.beta_e: {scale: [0.5, 0.75, 0.84, 1.0, 1.25, 1.5]}
+  cv_noisy:
+    set: *noisy
+    noise: *seeds
+    vary:
+      controller.model.Cv: {scale: [0.75, 0.84, 1.0, 1.16, 1.25]}
+  cl_noisy:
+    set: *noisy
+    noise: *seeds
+    vary:
+      controller.model.C_L: ["-0.5 cm^3/(s*MPa)", 0, "0.5 cm^3/(s*MPa)", "1.0 cm^3/(s*MPa)",
+                             "1.5 cm^3/(s*MPa)"]
+  ports_noisy:
+    set: *noisy
+    noise: *seeds
+    mode: zip
+    vary:
+      rig.valve.Cv1: [2.80 cm^3/(s*mA*MPa^0.5), 2.75 cm^3/(s*mA*MPa^0.5)]
+      rig.valve.Cv2: [2.73 cm^3/(s*mA*MPa^0.5), 2.75 cm^3/(s*mA*MPa^0.5)]
+      rig.valve.Cv3: [2.77 cm^3/(s*mA*MPa^0.5), 2.75 cm^3/(s*mA*MPa^0.5)]
+      rig.valve.Cv4: [2.70 cm^3/(s*mA*MPa^0.5), 2.75 cm^3/(s*mA*MPa^0.5)]
+  pid_ki_noisy:
+    set: {<<: *noisy, controller.kind: pid}
+    noise: *seeds
+    vary:
+      controller.Ki: {scale: [0.25]}
+
+  comparison_alt_noisy:
+    mode: zip
+    set: &alt_noisy {<<: [*alt, *noisy]}
+    noise: *seeds
+    vary:
+      controller.kind: [nlc, pid, lsfi]
+  ko_alt_noisy:
+    set: *alt_noisy
+    noise: *seeds
+    vary:
+      controller.k_o: [250, 500, 750, 1000, 1500, 2000]
+  beta_e_alt_noisy:
+    set: *alt_noisy
+    noise: *seeds
+    vary:
+      controller.model.beta_e: {scale: [0.5, 0.75, 0.84, 1.0, 1.25, 1.5]}
+  cv_alt_noisy:
+    set: *alt_noisy
+    noise: *seeds
+    vary:
+      controller.model.Cv: {scale: [0.75, 0.84, 1.0, 1.16, 1.25]}
+  cl_alt_noisy:
+    set: *alt_noisy
+    noise: *seeds
+    vary:
+      controller.model.C_L: ["-0.5 cm^3/(s*MPa)", 0, "0.5 cm^3/(s*MPa)", "1.0 cm^3/(s*MPa)",
+                             "1.5 cm^3/(s*MPa)"]
+  ports_alt_noisy:
+    set: *alt_noisy
+    noise: *seeds
+    mode: zip
+    vary:
+      rig.valve.Cv1: [2.80 cm^3/(s*mA*MPa^0.5), 2.75 cm^3/(s*mA*MPa^0.5)]
+      rig.valve.Cv2: [2.73 cm^3/(s*mA*MPa^0.5), 2.75 cm^3/(s*mA*MPa^0.5)]
+      rig.valve.Cv3: [2.77 cm^3/(s*mA*MPa^0.5), 2.75 cm^3/(s*mA*MPa^0.5)]
+      rig.valve.Cv4: [2.70 cm^3/(s*mA*MPa^0.5), 2.75 cm^3/(s*mA*MPa^0.5)]
+  pid_ki_alt_noisy:
+    set: {<<: [*alt, *noisy], controller.kind: pid}
+    noise: *seeds
+    vary:
+      controller.Ki: {scale: [0.25]}

@@ -9,7 +9,8 @@ A study is the spec's base case plus named groups. Each group varies dotted keys
 
 A value list is either absolute values (numbers in SI or quantity strings, as anywhere in a
 spec) or ``{scale: [f, ...]}``: factors that multiply the case's own value of that key
-after unit conversion. ``set:`` fixes keys for every case of the group. Changing
+after unit conversion. ``set:`` fixes keys for every case of the group; ``noise: {seeds: N}`` repeats every
+case over N sensor-noise seeds (:mod:`ehbench.study.noise`). Changing
 ``controller.kind`` (in ``vary`` or ``set``) replaces the controller section with the
 spec's top-level ``controllers.<kind>`` block (or that kind's defaults). The order of
 resolution of one case: the base document, the kind block, ``set``, the structural keys
@@ -43,11 +44,12 @@ from ehbench.study.keys import (
     nested,
     parse_set,
 )
+from ehbench.study.noise import parse_noise, seed_count, with_seeds
 from ehbench.study.sampling import parse_sampled_group, sampled_count
 from ehbench.study.spec import MAX_CASES, Spec  # noqa: F401 - MAX_CASES: re-exported
 
 MODES = ("grid", "zip", "one_at_a_time")
-GROUP_KEYS = ("description", "mode", "vary", "set", "kind")
+GROUP_KEYS = ("description", "mode", "vary", "set", "kind", "noise")
 BASE_STUDY = "base"  #: study name of the base case of a spec without groups
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.@-]*$")
 
@@ -192,9 +194,10 @@ def raw_count(body: Any) -> int:
     vary = body.get("vary")
     sizes = [_raw_length(v) for v in vary.values()] if isinstance(vary, dict) else []
     if not sizes:
-        return 1
+        return seed_count(body)
     mode = body.get("mode", "grid")
-    return math.prod(sizes) if mode == "grid" else max(sizes) if mode == "zip" else sum(sizes)
+    n = math.prod(sizes) if mode == "grid" else max(sizes) if mode == "zip" else sum(sizes)
+    return n * seed_count(body)  # a noise block repeats each case (ehbench.study.noise)
 
 
 def check_size(spec: Spec) -> int:
@@ -245,15 +248,19 @@ def expand(spec: Spec) -> list[StudyCase]:
     if not groups:
         base = dataclasses.replace(spec.base, label=BASE_STUDY)
         return [StudyCase(BASE_STUDY, 0, BASE_STUDY, (), (), base, base.run_id())]
-    total = sum(count(g) for g in groups)
+    raw = spec.doc["groups"]
+    total = sum(count(g) * seed_count(raw[g.name]) for g in groups)
     if total > spec.max_cases:  # the raw count agrees; kept as the guard of record
         raise spec.error("groups", f"expand to {total} cases, more than the limit of "
                          f"{spec.max_cases} (--max-cases N raises it)")  # fmt: skip
     out: list[StudyCase] = []
     for group in groups:
         bases: dict[tuple, Case] = {}  # memo: structural values -> the group's base case
-        for position, assign in enumerate(assignments(group)):
-            out.append(_study_case(spec, blocks, group, position, assign, bases))
+        cases = (
+            _study_case(spec, blocks, group, position, assign, bases)
+            for position, assign in enumerate(assignments(group))
+        )
+        out.extend(with_seeds(spec, parse_noise(spec, group.name, raw[group.name]), cases))
     return out
 
 
