@@ -22,10 +22,11 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from ehbench.sim.case import Case
-from ehbench.study.spec import Spec
+if TYPE_CHECKING:  # the reading side (ehbench.analysis.ensemble) imports this module too
+    from ehbench.sim.case import Case
+    from ehbench.study.spec import Spec
 
 NOISE_KEYS = ("seeds", "seed")
 SEED_KEY = "sim.seed"  #: the varied key a seeded run carries in params and given
