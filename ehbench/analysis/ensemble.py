@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -95,7 +95,8 @@ def _spread(runs: Sequence[RunRecord]) -> dict[str, tuple[float, float, float]]:
     for k in ALL_METRIC_KEYS:
         v = np.array([r.metrics.get(k, math.nan) for r in runs], dtype=float)
         v = v[np.isfinite(v)]
-        out[k] = (float(v.min()), float(np.median(v)), float(v.max())) if v.size else (math.nan,) * 3
+        nan3 = (math.nan, math.nan, math.nan)
+        out[k] = (float(v.min()), float(np.median(v)), float(v.max())) if v.size else nan3
     return out
 
 
@@ -180,12 +181,21 @@ def ensembles(records: Sequence[RunRecord], source: Any) -> list[Ensemble]:
     results file path or an open h5py File)."""
     from ehbench import store
 
-    return [
-        ensemble(
-            fam,
-            lambda rid: store.read_trajectory(source, rid),
-            lambda rid: store.read_case(source, rid),
-            lambda rid: store.read_run(source, rid),
-        )
-        for fam in families(records)
-    ]
+    done: dict[tuple[str, ...], Ensemble] = {}  # a family listed in two groups is read once
+    out = []
+    for fam in families(records):
+        ids = tuple(r.run_id for r in fam.runs)
+        if ids not in done:
+            done[ids] = ensemble(
+                fam,
+                lambda rid: store.read_trajectory(source, rid),
+                lambda rid: store.read_case(source, rid),
+                lambda rid: store.read_run(source, rid),
+            )
+        e = done[ids]
+        first = fam.runs[0]
+        rec = replace(e.record, study=fam.study, label=fam.label,
+                      position=first.position // len(fam.runs), params=_strip_seed(first.params),
+                      given=_strip_seed(first.given))  # fmt: skip
+        out.append(replace(e, family=fam, record=rec))
+    return out

@@ -24,7 +24,7 @@ matplotlib.use("Agg")  # before anything draws; the report never needs a display
 
 from ehbench import store  # noqa: E402
 from ehbench.analysis import claims as cl  # noqa: E402
-from ehbench.report import html, tables  # noqa: E402
+from ehbench.report import html, noisy, tables  # noqa: E402
 from ehbench.report.cases import Reader, set_heading, set_name, verdict_counts  # noqa: E402
 from ehbench.report.drawing import Drawn, history_item, save  # noqa: E402
 from ehbench.report.plan import Item, plan  # noqa: E402
@@ -101,6 +101,8 @@ class _Read:
     drawn: list[Drawn]
     notes: list[str]
     set_headings: dict[str, str]
+    noise_md: str = ""  #: the claims under sensor noise (ehbench.report.noisy), '' if none
+    noise_html: str = ""
 
 
 def _read_and_draw(
@@ -118,7 +120,9 @@ def _read_and_draw(
     reader = Reader(f)
     say(f"reading {results_path}: {len(records)} listed runs")
     say("judging the claims of docs/claims.md")
-    infos, sets, claim_sets = judge(records, reader.case, store.read_onset(f))
+    onset = store.read_onset(f)
+    infos, sets, claim_sets = judge(records, reader.case, onset)
+    ens, noisy_claims = noisy.judge_noisy(f, records, infos, sets, onset)
     items, notes = plan(reader, records, sets, out)
     drawn = _draw(items, say, notes)
     drawn += sampled_figures(f, out, say)
@@ -127,7 +131,9 @@ def _read_and_draw(
         say("drawing the nightly metrics history")
         drawn.append(trend)
     headings = {s: set_heading(s, _first_case(reader, ev)) for s, ev in sets.items() if set_name(s)}
-    return out, _Read(records, prov, infos, claim_sets, drawn, notes, headings)
+    noise = (noisy.noise_markdown(claim_sets, noisy_claims, ens),
+             noisy.noise_html(claim_sets, noisy_claims, ens))  # fmt: skip
+    return out, _Read(records, prov, infos, claim_sets, drawn, notes, headings, *noise)
 
 
 def _first_case(reader: Reader, ev: cl.Evidence) -> Mapping[str, Any] | None:
@@ -143,7 +149,8 @@ def _write_files(out: Path, results_path: Path, r: _Read, t_start: float) -> lis
     files = [p for d in r.drawn for p in d.files]
     files.append(_write(out / "metrics.md", tables.metrics_markdown(mtables, results_path.name)))
     files.append(_write(out / "metrics.csv", tables.metrics_csv(r.records)))
-    files.append(_write(out / "claims.md", tables.claims_markdown(r.claim_sets, results_path.name)))
+    claims_md = tables.claims_markdown(r.claim_sets, results_path.name)
+    files.append(_write(out / "claims.md", claims_md + ("\n" + r.noise_md if r.noise_md else "")))
     if not r.records:
         r.notes.append("the results file lists no runs")
     page = html.Page(
@@ -159,6 +166,7 @@ def _write_files(out: Path, results_path: Path, r: _Read, t_start: float) -> lis
         time.perf_counter() - t_start,
         verdict_counts(r.records),
         r.set_headings,
+        r.noise_html,
     )
     files.append(_write(out / "index.html", html.render(page)))
     return files

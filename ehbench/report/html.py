@@ -86,6 +86,7 @@ class Page:
     elapsed_s: float = float("nan")
     verdict_counts: Mapping[str, int] = field(default_factory=dict)
     set_headings: Mapping[str, str] = field(default_factory=dict)  #: suffix -> its reference
+    noise: str = ""  #: HTML of the claims under sensor noise (ehbench.report.noisy)
 
 
 def esc(value: Any) -> str:
@@ -310,6 +311,7 @@ def render(page: Page) -> str:
 written there. Step metrics are of the application of the step unless the claim says
 removal.</p>
 {_claims(page.claim_sets, page.set_headings)}
+{page.noise}
 <h2 id="figures">Figures</h2>
 {toc}
 {figures}

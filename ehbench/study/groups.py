@@ -9,8 +9,8 @@ A study is the spec's base case plus named groups. Each group varies dotted keys
 
 A value list is either absolute values (numbers in SI or quantity strings, as anywhere in a
 spec) or ``{scale: [f, ...]}``: factors that multiply the case's own value of that key
-after unit conversion. ``set:`` fixes keys for every case of the group; ``noise: {seeds: N}`` repeats every
-case over N sensor-noise seeds (:mod:`ehbench.study.noise`). Changing
+after unit conversion. ``set:`` fixes keys for every case of the group; ``noise: {seeds:
+N}`` repeats every case over N sensor-noise seeds (:mod:`ehbench.study.noise`). Changing
 ``controller.kind`` (in ``vary`` or ``set``) replaces the controller section with the
 spec's top-level ``controllers.<kind>`` block (or that kind's defaults). The order of
 resolution of one case: the base document, the kind block, ``set``, the structural keys

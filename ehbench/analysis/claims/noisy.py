@@ -87,13 +87,13 @@ def noisy_sets(
 ) -> dict[str, NoisySet]:
     """The noisy claim sets present, by the suffix of their noise-free set; ``ens`` are the
     ensembles of the records' families, ``free`` the noise-free sets (for `BORROWED`)."""
-    by_id = {e.family.runs[0].run_id: e for e in ens}
+    by_id = {(e.family.study, e.family.label): e for e in ens}
     mean_groups: dict[str, dict[str, list[RunRecord]]] = {}
     seed_groups: dict[str, dict[str, list[tuple[RunRecord, ...]]]] = {}
     infos = dict(cases)
     for fam in families(records):
         parsed = parse_noisy(fam.study)
-        e = by_id.get(fam.runs[0].run_id)
+        e = by_id.get((fam.study, fam.label))
         if parsed is None or e is None:
             continue
         group, suffix = parsed
@@ -130,7 +130,5 @@ def evaluate_noisy(
     for suffix, ns in sets.items():
         mean = evaluate_claims(ns.mean, onset)
         per_seed = [evaluate_claims(ev, onset) for ev in ns.seeds]
-        out[suffix] = [
-            NoisyClaim(m, tuple(s[j] for s in per_seed)) for j, m in enumerate(mean)
-        ]
+        out[suffix] = [NoisyClaim(m, tuple(s[j] for s in per_seed)) for j, m in enumerate(mean)]
     return out
