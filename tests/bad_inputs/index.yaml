@@ -55,7 +55,7 @@
   args:
   - validate
   - '{file}'
-  message: 'groups.a.sweep: unknown key (expected one of description, mode, vary, set, kind) (line 7)'
+  message: 'groups.a.sweep: unknown key (expected one of description, mode, vary, set, kind, noise) (line 7)'
   exit: 2
 - file: group_zip_lengths.yaml
   args:
@@ -485,4 +485,16 @@
   - good.h5
   - good.h5.sum
   message: '{file}: runs: missing'
+  exit: 2
+- file: noise_seeds_zero.yaml
+  args:
+  - validate
+  - '{file}'
+  message: 'groups.a.noise.seeds: expected an integer >= 1, got 0 (line 8)'
+  exit: 2
+- file: noise_free_sensors.yaml
+  args:
+  - validate
+  - '{file}'
+  message: "groups.a.noise: 'a: k_o=500' has noise-free sensors (rig.sensors.p_noise, x_noise and F_noise are 0): every seed would give the same run (line 8)"
   exit: 2
