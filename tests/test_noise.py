@@ -128,9 +128,19 @@ def _records(study: str, cases, label: str) -> tuple[list[RunRecord], dict]:
         rid = case.run_id()
         trajs[rid] = (traj, case)
         recs.append(
-            RunRecord(rid, study, k, f"{label}, seed={case.sim.seed}", case.controller_kind,
-                      {"sim.seed": case.sim.seed}, {"sim.seed": case.sim.seed}, traj.status, "",
-                      metrics, run_verdict(traj, case))  # fmt: skip
+            RunRecord(
+                rid,
+                study,
+                k,
+                f"{label}, seed={case.sim.seed}",
+                case.controller_kind,
+                {"sim.seed": case.sim.seed},
+                {"sim.seed": case.sim.seed},
+                traj.status,
+                "",
+                metrics,
+                run_verdict(traj, case),
+            )  # fmt: skip
         )
     return recs, trajs
 

@@ -126,6 +126,9 @@ def _read_and_draw(
     items, notes = plan(reader, records, sets, out)
     drawn = _draw(items, say, notes)
     drawn += sampled_figures(f, out, say)
+    if ens:
+        say("drawing the sensor-noise figures")
+        drawn += noisy.noise_figures(f, ens, sets, out)
     trend = history_item(history_path, out)
     if trend is not None:
         say("drawing the nightly metrics history")

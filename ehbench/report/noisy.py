@@ -11,6 +11,8 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import numpy as np
+
 from ehbench.analysis import claims as cl
 from ehbench.analysis.claims.noisy import NoisyClaim, evaluate_noisy, noisy_sets
 from ehbench.analysis.ensemble import Ensemble, ensembles
@@ -156,3 +158,73 @@ def noise_html(
         f'<div class="scroll"><table><tr>{head}</tr>{body}</table></div></details>'
     )
     return "\n".join(parts)
+
+
+# --- the figure: the nominal NLC's seeds, their ensemble mean and the noise-free run ---
+
+FIGURE_CAPTION = (
+    "True force of the nominal NLC around the application of the step: each noise seed "
+    "(thin), their ensemble mean (thick) and the noise-free run (dashed). The lower panel "
+    "shows each against the noise-free run: the seeds' jitter, and what the mean keeps of it."
+)
+
+
+def noise_figures(
+    f: Any,
+    ens: Sequence[Ensemble],
+    sets: Mapping[str, cl.Evidence],
+    out_dir: Any,
+) -> list[Any]:
+    """One figure per noisy claim set whose nominal NLC family and noise-free nominal run are
+    both in the file (``ehbench.report.drawing.Drawn`` items)."""
+    import matplotlib.pyplot as plt
+
+    from ehbench import store
+    from ehbench.analysis.case import apply_event
+    from ehbench.analysis.claims.noisy import parse_noisy
+    from ehbench.report.drawing import save
+
+    out = []
+    for suffix, ev in sets.items():
+        nom = cl.nominal_or_none(ev)
+        fam = next(
+            (e for e in ens if parse_noisy(e.record.study) == ("comparison", suffix)
+             and e.record.controller == "nlc"),
+            None,
+        )  # fmt: skip
+        if nom is None or fam is None or fam.record.status != "ok":
+            continue
+        free = store.read_trajectory(f, nom.run_id)
+        event = apply_event(store.read_case(f, nom.run_id))
+        seeds = [store.read_trajectory(f, r.run_id) for r in fam.family.runs]
+        n = min(len(free["t"]), *(len(s["t"]) for s in seeds))
+        t = free["t"][:n]
+        lo = event.t0 - event.half_width if event is not None else t[0]
+        hi = lo + 0.25 if event is not None else t[-1]
+        w = (t >= lo) & (t <= hi)
+        F = np.stack([s["F"][:n] for s in seeds])
+        mean = F.mean(axis=0)
+        fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, layout="constrained")
+        for k in range(F.shape[0]):
+            a1.plot(t[w], F[k, w] / 1e3, lw=0.5, color="0.6", label="seeds" if k == 0 else None)
+            a2.plot(t[w], F[k, w] - free["F"][:n][w], lw=0.5, color="0.6")
+        a1.plot(t[w], mean[w] / 1e3, lw=1.6, color="C0", label=f"mean of {F.shape[0]} seeds")
+        a1.plot(t[w], free["F"][:n][w] / 1e3, "--", lw=1.2, color="k", label="noise-free")
+        a1.plot(t[w], free["F_d"][:n][w] / 1e3, ":", lw=1.0, color="C3", label="reference")
+        a2.plot(t[w], mean[w] - free["F"][:n][w], lw=1.4, color="C0")
+        a1.set_ylabel("F [kN]")
+        a2.set_ylabel("F - F(noise-free) [N]")
+        a2.set_xlabel("t [s]")
+        a1.legend(loc="lower right", fontsize=8)
+        jit = fam.jitter.get("jitter_rms_N", float("nan"))
+        tag = f"*{suffix}_noisy" if suffix else "*_noisy"
+        title = f"Sensor noise: the nominal NLC over {F.shape[0]} seeds ({tag})"
+        fig.suptitle(title)
+        notes = (
+            f"overshoot: noise-free {nom.metrics['overshoot_pct']:.3g} %, ensemble mean "
+            f"{fam.record.metrics['overshoot_pct']:.3g} %, seeds "
+            f"{_rng(fam.spread['overshoot_pct'])} % (min/median/max); jitter {jit:.3g} N rms",
+        )
+        out.append(save(fig, out_dir, f"noise_nominal{suffix}", title, FIGURE_CAPTION, notes))
+        plt.close(fig)
+    return out

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ehbench.analysis import claims as cl
+from ehbench.analysis.claims.noisy import parse_noisy
 from ehbench.report.cases import Reader, set_heading, set_name, varied_key
 from ehbench.report.drawing import (
     SENSITIVITY_GROUPS,
@@ -167,6 +168,8 @@ def _generic_figures(reader: Reader, groups: Mapping[str, list[RunRecord]],
     for name, recs in groups.items():
         parsed = cl.parse_set(name)
         if parsed is not None and parsed[0] in special:
+            continue
+        if parse_noisy(name) is not None:  # ehbench.report.noisy draws the claim sets' noise
             continue
         if (
             len(recs) > MAX_GROUP_RUNS

@@ -19,7 +19,7 @@ the integrator, not of the sensors) borrows the noise-free set's. The verdict co
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from ehbench.analysis.claims.evidence import CaseInfo, Evidence
 from ehbench.analysis.claims.sets import CLAIM_GROUPS, VARIANT_SEP, parse_set
@@ -77,6 +77,7 @@ class NoisySet:
     suffix: str  #: the noise-free set's suffix ('' or '_alt' ...)
     mean: Evidence
     seeds: tuple[Evidence, ...]
+    borrowed: tuple[str, ...] = ()  #: groups taken from the noise-free set (`BORROWED`)
 
 
 def noisy_sets(
@@ -118,8 +119,17 @@ def noisy_sets(
         per_seed = tuple(
             evidence({g: [runs[k] for runs in lst] for g, lst in fams.items()}) for k in range(n)
         )
-        out[suffix] = NoisySet(suffix, evidence(groups), per_seed)
+        out[suffix] = NoisySet(suffix, evidence(groups), per_seed, tuple(borrowed))
     return out
+
+
+def _borrowed(r: ClaimResult, ns: NoisySet) -> ClaimResult:
+    """The result with a borrowed group named as what it is (the checks name a group by the
+    evidence's suffix: ``integrator_check_noisy`` is ``integrator_check``, noise-free)."""
+    detail = r.detail
+    for g in ns.borrowed:
+        detail = detail.replace(f"{g}{ns.mean.suffix}", f"{g}{ns.suffix} (noise-free)")
+    return r if detail == r.detail else replace(r, detail=detail)
 
 
 def evaluate_noisy(
@@ -128,7 +138,7 @@ def evaluate_noisy(
     """Every claim of every noisy set: its verdict on the mean and per seed."""
     out = {}
     for suffix, ns in sets.items():
-        mean = evaluate_claims(ns.mean, onset)
-        per_seed = [evaluate_claims(ev, onset) for ev in ns.seeds]
+        mean = [_borrowed(r, ns) for r in evaluate_claims(ns.mean, onset)]
+        per_seed = [[_borrowed(r, ns) for r in evaluate_claims(ev, onset)] for ev in ns.seeds]
         out[suffix] = [NoisyClaim(m, tuple(s[j] for s in per_seed)) for j, m in enumerate(mean)]
     return out
