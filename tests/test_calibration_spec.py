@@ -74,7 +74,9 @@ def test_nominal_set_is_the_robustness_study(gen, cases):
     plain = {
         (c.study, c.position): c.run_id
         for c in robust
-        if parse_set(c.study)[1] == "" and c.study in gen.GROUPS
+        if parse_set(c.study) is not None  # the *_noisy groups are no claim set
+        and parse_set(c.study)[1] == ""
+        and c.study in gen.GROUPS
     }
     nominal = {
         (c.study.removesuffix("@nominal"), c.position): c.run_id

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -274,3 +275,58 @@ def test_parse_noisy() -> None:
     assert parse_noisy("comparison_alt_noisy") == ("comparison", "_alt")
     assert parse_noisy("ko") is None and parse_noisy("other_noisy") is None
     assert parse_noisy("ko@x_noisy") is None
+
+
+# --- end to end: run, resume, report ------------------------------------------------------
+
+E2E = """\
+name: e2e
+rig: {preset: paper}
+controller: {kind: nlc, k_o: 750 1/s}
+reference: {kind: pulse, F0: 0 N, F1: 3 kN, t_on: 0.05 s, t_off: 0.25 s, T: 0.02 s}
+sim: {Ts: 1 ms, duration: 0.45 s}
+groups:
+  comparison:
+    mode: zip
+    vary: {controller.kind: [nlc, pid, lsfi]}
+  comparison_noisy:
+    mode: zip
+    set: {rig.sensors.p_noise: 20 kPa, rig.sensors.x_noise: 1 um, rig.sensors.p_quant: 530 Pa}
+    noise: {seeds: 3}
+    vary: {controller.kind: [nlc, pid, lsfi]}
+"""
+
+
+def test_noisy_study_runs_resumes_and_reports(tmp_path: Path) -> None:
+    """A study with a noise block: 3 + 9 runs stored as ordinary runs (a rerun skips them
+    all), and the report's claims.md and page show the noise-free verdict, the verdict on the
+    noisy mean and 'k of 3 seeds' for every claim, and the nominal NLC's noise figure."""
+    from ehbench import store
+    from ehbench.report.build import build_report
+    from ehbench.study import runner
+
+    spec = _load(tmp_path, E2E)
+    out = tmp_path / "e2e.h5"
+    first = runner.run_study(spec, out, runner.RunOptions(1))
+    assert (first.n_run, first.n_unique) == (12, 12)
+    again = runner.run_study(spec, out, runner.RunOptions(1))
+    assert (again.n_run, again.n_skipped) == (0, 12)
+    recs = store.read_table(out)
+    assert sorted(r.params["sim.seed"] for r in recs if r.study == "comparison_noisy") == [
+        0, 0, 0, 1, 1, 1, 2, 2, 2,
+    ]  # fmt: skip
+    summary = build_report(out, tmp_path / "report")
+    md = (tmp_path / "report" / "claims.md").read_text()
+    section = md.split("## Claims under sensor noise", 1)[1]
+    rows = [ln for ln in section.splitlines() if ln.startswith("| C")]
+    assert len(rows) == len(cl.CLAIMS)
+    for ln in rows:
+        cells = [c.strip() for c in ln.strip("|").split(" | ")]
+        assert cells[2] in ("holds", "does not hold", "undecided")  # noise-free
+        assert cells[3] in ("holds", "does not hold", "undecided")  # noisy mean
+        assert re.fullmatch(r"\d of 3 seeds(, \d undecided)?", cells[4]), cells[4]
+    assert "Ensemble metrics of the noisy groups" in section
+    page = (tmp_path / "report" / "index.html").read_text()
+    assert "Claims under sensor noise" in page and "of 3 seeds" in page
+    assert (tmp_path / "report" / "noise_nominal.png").is_file()
+    assert not any("group_comparison_noisy" in p.name for p in summary.files)

@@ -177,7 +177,7 @@ def noise_figures(
 ) -> list[Any]:
     """One figure per noisy claim set whose nominal NLC family and noise-free nominal run are
     both in the file (``ehbench.report.drawing.Drawn`` items)."""
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     from ehbench import store
     from ehbench.analysis.case import apply_event
@@ -204,7 +204,8 @@ def noise_figures(
         w = (t >= lo) & (t <= hi)
         F = np.stack([s["F"][:n] for s in seeds])
         mean = F.mean(axis=0)
-        fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, layout="constrained")
+        fig = Figure(figsize=(8, 6), layout="constrained")
+        a1, a2 = fig.subplots(2, 1, sharex=True)
         for k in range(F.shape[0]):
             a1.plot(t[w], F[k, w] / 1e3, lw=0.5, color="0.6", label="seeds" if k == 0 else None)
             a2.plot(t[w], F[k, w] - free["F"][:n][w], lw=0.5, color="0.6")
@@ -226,5 +227,4 @@ def noise_figures(
             f"{_rng(fam.spread['overshoot_pct'])} % (min/median/max); jitter {jit:.3g} N rms",
         )
         out.append(save(fig, out_dir, f"noise_nominal{suffix}", title, FIGURE_CAPTION, notes))
-        plt.close(fig)
     return out
