@@ -330,3 +330,26 @@ def test_noisy_study_runs_resumes_and_reports(tmp_path: Path) -> None:
     assert "Claims under sensor noise" in page and "of 3 seeds" in page
     assert (tmp_path / "report" / "noise_nominal.png").is_file()
     assert not any("group_comparison_noisy" in p.name for p in summary.files)
+
+
+def test_ensemble_of_a_family_with_a_bad_seed_or_no_traces() -> None:
+    """A seed that is not ok makes the ensemble that status with NaN metrics (its claims
+    undecided); runs without traces give 'no_traces'; the spread still comes from the seeds."""
+    m = dict.fromkeys(ALL_METRIC_KEYS, 1.0)
+    ok = [RunRecord(f"r{k}", "x_noisy", k, f"x_noisy, seed={k}", "nlc", {"sim.seed": k},
+                    {"sim.seed": k}, "ok", "", m, "ok") for k in range(2)]  # fmt: skip
+    bad = dataclasses.replace(ok[1], status="unstable: piston at an end stop", verdict="unstable")
+
+    def no_traces(rid: str) -> dict:
+        raise ValueError(f"run {rid}: stored without traces (--traces none)")
+
+    (fam,) = families([ok[0], bad])
+    e = ensemble(fam, no_traces, no_traces, no_traces)
+    assert e.record.status == bad.status and e.record.verdict == "unstable"
+    assert all(math.isnan(v) for v in e.record.metrics.values())
+    assert "seed 1" in e.record.message
+    (fam,) = families(ok)
+    e = ensemble(fam, no_traces, no_traces, no_traces)
+    assert e.record.status == "no_traces" and "--traces none" in e.record.message
+    assert e.spread["lag_s"] == (1.0, 1.0, 1.0)
+    assert e.record.params == {} and e.record.label == "x_noisy"
