@@ -177,11 +177,12 @@ def test_ensemble_of_identical_runs_is_the_run(tmp_path: Path) -> None:
 
 
 N_SEEDS = 8
-#: The stated bound of the test below, written before it was run: the ensemble mean keeps
-#: 1/sqrt(N) of the noise-driven force (rms sigma_J / sqrt(N)); its peak over the window lies
-#: within 5 of those sigmas of the noise-free response (5 sigma over ~500 correlated samples
-#: is not reached by chance), so its overshoot may exceed the noise-free one by at most
-#: 5 sigma_J / sqrt(N), in % of the step.
+#: The stated bound of the test below, from the noise alone (not fitted to the result): the
+#: ensemble mean keeps 1/sqrt(N) of the noise-driven force (rms sigma_J / sqrt(N), sigma_J the
+#: measured jitter); the largest of some hundred correlated samples of a Gaussian stays below
+#: 5 of its sigmas (P < 1e-4 per sample), so the mean's overshoot may exceed the noise-free
+#: one by at most 5 sigma_J / sqrt(N), in % of the step. (Measured when it was written: an
+#: excess of about 2.7 sigma_J / sqrt(N); a single seed's about 7 sigma_J / sqrt(N).)
 SIGMAS = 5.0
 
 
