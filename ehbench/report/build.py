@@ -24,7 +24,7 @@ matplotlib.use("Agg")  # before anything draws; the report never needs a display
 
 from ehbench import store  # noqa: E402
 from ehbench.analysis import claims as cl  # noqa: E402
-from ehbench.report import html, matrix, tables  # noqa: E402
+from ehbench.report import html, matrix, noisy, tables  # noqa: E402
 from ehbench.report.cases import Reader, set_heading, set_name, verdict_counts  # noqa: E402
 from ehbench.report.drawing import Drawn, history_item, save  # noqa: E402
 from ehbench.report.plan import Item, plan  # noqa: E402
@@ -102,6 +102,8 @@ class _Read:
     notes: list[str]
     set_headings: dict[str, str]
     maps: list[matrix.MapMatrix]
+    noise_md: str = ""  #: the claims under sensor noise (ehbench.report.noisy), '' if none
+    noise_html: str = ""
 
 
 def _read_and_draw(
@@ -121,7 +123,9 @@ def _read_and_draw(
     reader = Reader(f)
     say(f"reading {results_path}: {len(records)} listed runs")
     say("judging the claims of docs/claims.md")
-    infos, sets, claim_sets = judge(records, reader.case, store.read_onset(f))
+    onset = store.read_onset(f)
+    infos, sets, claim_sets = judge(records, reader.case, onset)
+    ens, noisy_claims = noisy.judge_noisy(f, records, infos, sets, onset)
     items, notes = plan(reader, records, sets, out)
     if figures:
         drawn = _draw(items, say, notes)
@@ -129,13 +133,18 @@ def _read_and_draw(
     else:
         drawn, notes = [], [f"figures not drawn ({len(items)} planned; ehbench report without "
                             "--no-figures draws them)"]  # fmt: skip
+    if ens and figures:
+        say("drawing the sensor-noise figures")
+        drawn += noisy.noise_figures(f, ens, sets, out)
     trend = history_item(history_path, out)
     if trend is not None:
         say("drawing the nightly metrics history")
         drawn.append(trend)
     headings = {s: set_heading(s, _first_case(reader, ev)) for s, ev in sets.items() if set_name(s)}
     maps = _claims_map(reader, prov, sets, claim_sets)
-    return out, _Read(records, prov, infos, claim_sets, drawn, notes, headings, maps)
+    noise = (noisy.noise_markdown(claim_sets, noisy_claims, ens),
+             noisy.noise_html(claim_sets, noisy_claims, ens))  # fmt: skip
+    return out, _Read(records, prov, infos, claim_sets, drawn, notes, headings, maps, *noise)
 
 
 def _claims_map(
@@ -169,9 +178,8 @@ def _write_files(out: Path, results_path: Path, r: _Read, t_start: float) -> lis
     files.append(_write(out / "metrics.md", tables.metrics_markdown(mtables, results_path.name)))
     files.append(_write(out / "metrics.csv", tables.metrics_csv(r.records)))
     map_md = matrix.map_markdown(r.maps, r.claim_sets)
-    files.append(
-        _write(out / "claims.md", tables.claims_markdown(r.claim_sets, results_path.name, map_md))
-    )
+    claims_md = tables.claims_markdown(r.claim_sets, results_path.name, map_md)
+    files.append(_write(out / "claims.md", claims_md + ("\n" + r.noise_md if r.noise_md else "")))
     if not r.records:
         r.notes.append("the results file lists no runs")
     page = html.Page(
@@ -188,6 +196,7 @@ def _write_files(out: Path, results_path: Path, r: _Read, t_start: float) -> lis
         verdict_counts(r.records),
         r.set_headings,
         matrix.map_html(r.maps, r.claim_sets),
+        r.noise_html,
     )
     files.append(_write(out / "index.html", html.render(page)))
     return files

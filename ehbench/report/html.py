@@ -87,6 +87,7 @@ class Page:
     verdict_counts: Mapping[str, int] = field(default_factory=dict)
     set_headings: Mapping[str, str] = field(default_factory=dict)  #: suffix -> its reference
     claims_map: str = ""  #: the claims-map matrices (HTML of ehbench.report.matrix.map_html)
+    noise: str = ""  #: HTML of the claims under sensor noise (ehbench.report.noisy)
 
 
 def esc(value: Any) -> str:
@@ -314,6 +315,7 @@ def render(page: Page) -> str:
 written there. Step metrics are of the application of the step unless the claim says
 removal.</p>
 {_claims(page.claim_sets, page.set_headings, page.claims_map)}
+{page.noise}
 <h2 id="figures">Figures</h2>
 {toc}
 {figures}
