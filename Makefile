@@ -5,7 +5,7 @@ SPEC ?= experiments/robustness.yaml
 RESULTS ?= results/robustness.h5
 export NUMBA_CACHE_DIR ?= $(CURDIR)/.numba_cache
 
-.PHONY: install test bench report nightly calibration lint clean
+.PHONY: install test bench report nightly calibration tune lint clean
 
 $(VENV_STAMP): pyproject.toml
 	python3 -m venv .venv
@@ -54,6 +54,13 @@ calibration: $(VENV_STAMP)
 	$(PY) experiments/make_calibration.py
 	.venv/bin/ehbench run experiments/calibration.yaml -o results/calibration.h5
 	.venv/bin/ehbench report results/calibration.h5 -o reports/calibration/
+
+# Re-tune the PID by every rule (SIMC, Tyreus-Luyben, min-ITAE) on experiments/comparison.yaml
+# and write the records (experiments/tuning/), the PIDParams defaults (SIMC) and the
+# pid_rules groups of experiments/robustness.yaml (docs/controllers.md, "Tuning rules").
+# Run after a change of the rig preset; tests/test_tune.py says when it is due.
+tune: $(VENV_STAMP)
+	$(PY) experiments/make_tuning.py
 
 lint: $(VENV_STAMP)
 	.venv/bin/ruff check ehbench tests benchmarks

@@ -71,18 +71,28 @@ def tune(
         str, typer.Option("--controller", metavar="NAME", help="Controller to tune: pid, lsfi.")
     ],
     out: Annotated[Path | None, out_opt("Also write the YAML here.")] = None,
+    rule: Annotated[
+        str | None,
+        typer.Option("--rule", metavar="RULE", help="PID tuning rule: simc, tyreus-luyben, "
+                     "min-itae (default: min-itae; docs/controllers.md)."),  # fmt: skip
+    ] = None,
     set_: SetOpt = None,
 ) -> None:
     """Tune a controller on the spec's base case (criteria: see ehbench.tune); print YAML."""
     from ehbench.study.spec import load_spec
-    from ehbench.tune import TUNERS, provenance, result_yaml
+    from ehbench.tune import RULES, TUNERS, provenance, result_yaml, tune_pid_by
 
     if controller not in TUNERS:
         fail(f"--controller {controller!r}: only {', '.join(map(repr, TUNERS))} can be tuned")
+    if rule is not None and (controller != "pid" or rule not in RULES):
+        fail(f"--rule {rule!r}: expected one of {', '.join(RULES)} with --controller pid")
     sets = "".join(f" --set {item}" for item in set_ or [])
-    command = f"ehbench tune {spec} --controller {controller}{sets}"
+    command = f"ehbench tune {spec} --controller {controller}{' --rule ' + rule if rule else ''}{sets}"
     loaded = load_spec(spec, set_ or [])
-    result = TUNERS[controller](loaded.base)
+    if rule is not None:
+        result = tune_pid_by(loaded.base, rule)
+    else:
+        result = TUNERS[controller](loaded.base)
     text = result_yaml(result, command, provenance(loaded, command))
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)

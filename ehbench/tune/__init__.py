@@ -49,7 +49,9 @@ feasible grid point and the next one.
 
 The result records the gains, every criterion with its measured value, the measured gain
 margin (bracketed), and the search settings (:func:`result_yaml`);
-``ehbench tune SPEC --controller pid|lsfi`` is the command.
+``ehbench tune SPEC --controller pid|lsfi`` is the command; ``--rule simc|tyreus-luyben``
+tunes the PID by a published rule from a measured plant model instead (:mod:`ehbench.tune.rules`;
+``--rule min-itae``, the default, is the search above).
 """
 
 from __future__ import annotations
@@ -82,14 +84,27 @@ from ehbench.tune.pid import (
     shape_at_margin,
     tune_pid,
 )
+from ehbench.tune.rules import (
+    RULES,
+    IPDModel,
+    RuleResult,
+    RuleSettings,
+    Ultimate,
+    fit_ipd,
+    parallel,
+    simc_pi,
+    tune_rule,
+    tyreus_luyben,
+)
 from ehbench.tune.provenance import provenance, result_dict, result_yaml
 
 __all__ = [
-    "KIND_OF", "TUNERS", "Bench", "Checks", "Criteria", "Evaluation", "LSFITuneResult",
+    "KIND_OF", "RULES", "TUNERS", "IPDModel", "RuleResult", "RuleSettings", "Ultimate",
+    "fit_ipd", "parallel", "simc_pi", "tune_rule", "tyreus_luyben", "Bench", "Checks", "Criteria", "Evaluation", "LSFITuneResult",
     "LSFITuneSettings", "Shape", "TuneResult", "TuneSettings", "base_lsfi", "base_pid",
     "check_case", "evaluate", "gain_unit", "grid_points", "itae", "lsfi_family", "lsfi_grid",
     "passes", "pid_of", "provenance", "result_dict", "result_yaml", "run", "scaled",
-    "shape_at_margin", "step_measures", "tune_lsfi", "tune_pid",
+    "shape_at_margin", "step_measures", "tune_lsfi", "tune_pid", "tune_pid_by",
 ]  # fmt: skip
 
 #: Tuning routines by controller kind (``ehbench tune --controller KIND``).
@@ -97,3 +112,8 @@ TUNERS: dict[str, Callable[[Case], TuneResult | LSFITuneResult]] = {
     "pid": tune_pid,
     "lsfi": tune_lsfi,
 }
+
+
+def tune_pid_by(case: Case, rule: str) -> TuneResult | RuleResult:
+    """The PID of ``rule`` (one of :data:`RULES`; 'min-itae' is :func:`tune_pid`)."""
+    return tune_pid(case) if rule == "min-itae" else tune_rule(case, rule)

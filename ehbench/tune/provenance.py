@@ -16,6 +16,7 @@ from ehbench.tune.criteria import Criteria
 from ehbench.tune.lsfi import LSFITuneResult
 from ehbench.tune.margins import Evaluation
 from ehbench.tune.pid import TuneResult
+from ehbench.tune.rules import RuleResult
 
 
 def _plain(obj: Any) -> Any:
@@ -131,11 +132,56 @@ def _lsfi_dict(r: LSFITuneResult) -> dict[str, Any]:
     }
 
 
-def result_dict(r: TuneResult | LSFITuneResult,
+def _rule_dict(r: RuleResult) -> dict[str, Any]:
+    p, ev, s, m, u = r.params, r.evaluation, r.settings, r.model, r.ultimate
+    rule = {
+        "simc": "SIMC PI for an integrating process with delay (Skogestad 2003, J. Process "
+        "Control 13:291-309): Kc = 1/(k' (tau_c + theta)), tau_I = 4 (tau_c + theta); "
+        "theta = Pu/4 from the ultimate-gain test, k' from the step test; tau_c the first "
+        "of tau_c_factors x theta meeting the criteria",
+        "tyreus-luyben": "Tyreus-Luyben PID (Tyreus and Luyben 1992): Kc = Ku/2.2, "
+        "tau_I = 2.2 Pu, tau_D = Pu/6.3 from the ultimate-gain test",
+    }[r.rule]
+    return {
+        "controller": {"kind": "pid", "Kp": p.Kp, "Ki": p.Ki, "Kd": p.Kd, "tau_d": p.tau_d},
+        "tuning": {
+            "method": rule,
+            "rule": r.rule,
+            "plant": {
+                "k_prime_N_per_As": m.k_prime,
+                "theta_step_test_s": m.theta,
+                "step_test_residual": m.residual,
+                "step_test_window_s": [m.t_start, m.t_stop],
+                "Ku_A_per_N": u.ku,
+                "Ku_between": [u.ku_lo, u.ku_hi],
+                "Pu_s": _num(u.pu),
+                "theta_effective_s": u.pu / 4.0,
+                "Ku_of_step_model_A_per_N": m.ku,
+            },
+            "Kc_A_per_N": r.kc,
+            "tau_I_s": r.tau_i,
+            "tau_D_s": r.tau_d_rule,
+            "tau_c_s": _num(r.tau_c),
+            "tau_c_tried": [{"tau_c_over_theta": f, "feasible": ok} for f, ok in r.tau_c_tried],
+            "overshoot_pct": _num(r.overshoot_pct),
+            "objective_itae_Ns2": _num(ev.itae),
+            "criteria": _criteria_dict(ev, s.criteria),
+            "checks": {
+                "gain_margin_between": [_num(r.checks.margin_lo), _num(r.checks.margin_hi)]
+            },  # fmt: skip
+            "settings": {**dataclasses.asdict(s), "simulations": r.n_simulations},
+        },
+    }
+
+
+def result_dict(r: TuneResult | LSFITuneResult | RuleResult,
                 provenance: dict[str, Any] | None = None) -> dict[str, Any]:  # fmt: skip
     """Plain dict of a tuning result: the controller section and the tuning record (with
     ``provenance`` under ``tuning.provenance`` if given)."""
-    d = _pid_dict(r) if isinstance(r, TuneResult) else _lsfi_dict(r)
+    if isinstance(r, RuleResult):
+        d = _rule_dict(r)
+    else:
+        d = _pid_dict(r) if isinstance(r, TuneResult) else _lsfi_dict(r)
     if provenance is not None:
         d["tuning"]["provenance"] = dict(provenance)
     return _plain(d)
@@ -155,7 +201,7 @@ def provenance(spec: Any, command: str) -> dict[str, Any]:
     }
 
 
-def result_yaml(r: TuneResult | LSFITuneResult, header: str = "",
+def result_yaml(r: TuneResult | LSFITuneResult | RuleResult, header: str = "",
                 provenance: dict[str, Any] | None = None) -> str:  # fmt: skip
     """The result as YAML, with an optional comment header (for example the command)."""
     text = yaml.safe_dump(result_dict(r, provenance), sort_keys=False, width=100)

@@ -28,7 +28,8 @@ whose PID meets both robustness margins of :class:`ehbench.tune.Criteria` on the
 tau_I = 2.2 Pu, tau_D = Pu/6.3, from the ultimate gain Ku and period Pu measured by an
 ultimate-gain test on the rig (:func:`ultimate_gain`): the proportional-only loop, gain
 raised until the oscillation in the hold no longer decays (log bisection), Pu from the
-zero crossings of that oscillation.
+zero crossings of that oscillation (interpolated between samples), and the effective delay
+theta = Pu/4 that gives the IPD model the rig's phase crossover.
 
 The parallel PID of ``ehbench.control.pid`` takes Kp = Kc, Ki = Kc/tau_I, Kd = Kc tau_D.
 """
@@ -225,7 +226,8 @@ def _sustained(traj: Trajectory, s: RuleSettings) -> tuple[bool, float]:
     yw = yw - np.polyval(np.polyfit(tw, yw, 1), tw)
     amp = 0.5 * float(np.ptp(yw))
     sustained = amp > s.osc_tol * abs(ev.F_to - ev.F_from)
-    crossings = tw[1:][np.diff(np.signbit(yw).astype(int)) != 0]
+    k = np.nonzero(np.diff(np.signbit(yw).astype(int)) != 0)[0]
+    crossings = tw[k] - yw[k] * (tw[k + 1] - tw[k]) / (yw[k + 1] - yw[k])  # interpolated
     period = 2.0 * float(np.mean(np.diff(crossings))) if crossings.size >= 3 else math.nan
     return sustained, period
 

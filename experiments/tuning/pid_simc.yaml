@@ -1,0 +1,89 @@
+# ehbench tune experiments/comparison.yaml --controller pid --rule simc
+controller:
+  kind: pid
+  Kp: 2.6310311366701227e-06
+  Ki: 9.568912490987957e-05
+  Kd: 0.0
+  tau_d: 0.001
+tuning:
+  method: 'SIMC PI for an integrating process with delay (Skogestad 2003, J. Process Control 13:291-309):
+    Kc = 1/(k'' (tau_c + theta)), tau_I = 4 (tau_c + theta); theta = Pu/4 from the ultimate-gain test,
+    k'' from the step test; tau_c the first of tau_c_factors x theta meeting the criteria'
+  rule: simc
+  plant:
+    k_prime_N_per_As: 55293056.64914051
+    theta_step_test_s: 0.00108
+    step_test_residual: 0.013823601220906956
+    step_test_window_s:
+    - 0.097
+    - 0.12
+    Ku_A_per_N: 7.197095546368316e-06
+    Ku_between:
+    - 7.193246738893189e-06
+    - 7.2009464131804185e-06
+    Pu_s: 0.009165204297938904
+    theta_effective_s: 0.002291301074484726
+    Ku_of_step_model_A_per_N: 2.630422572869674e-05
+  Kc_A_per_N: 2.6310311366701227e-06
+  tau_I_s: 0.02749561289381671
+  tau_D_s: 0.0
+  tau_c_s: 0.004582602148969452
+  tau_c_tried:
+  - tau_c_over_theta: 1.0
+    feasible: false
+  - tau_c_over_theta: 1.5
+    feasible: false
+  - tau_c_over_theta: 2.0
+    feasible: true
+  overshoot_pct: 3.899226012310252
+  objective_itae_Ns2: 3.11326496772229
+  criteria:
+    steady_state_error_frac: 6.056152787105778e-05
+    steady_state_error_bound: 0.002
+    oscillation_count: 0.0
+    oscillation_count_bound: 2
+    status: ok
+    gain_margin_required: 2.0
+    gain_margin_met: 2.0
+    at_gain_margin:
+      status: ok
+      oscillation_count: 0.0
+    delay_margin_required_samples: 1.0
+    with_extra_delay:
+      status: ok
+      oscillation_count: 0.0
+    feasible: true
+  checks:
+    gain_margin_between:
+    - 2.216736823447357
+    - 2.222747006689635
+  settings:
+    criteria:
+      ss_tol: 0.002
+      max_oscillations: 2
+      gain_margin: 2.0
+      delay_margin: 1.0
+      margin_bisections: 5
+    k_ref: 750.0
+    kp_test: 0.1
+    test_T: 0.001
+    fit_span: 0.02
+    theta_max: 0.02
+    theta_step: 1.0e-05
+    tau_c_factors:
+    - 1.0
+    - 1.5
+    - 2.0
+    - 3.0
+    - 4.0
+    ku_top: 8.0
+    ku_bisections: 12
+    osc_window: 0.2
+    osc_tol: 0.002
+    simulations: 48
+  provenance:
+    date: '2026-12-15'
+    command: ehbench tune experiments/comparison.yaml --controller pid --rule simc
+    spec: comparison
+    rig_preset: paper
+    rig_digest: 6da9e2be8da820ca
