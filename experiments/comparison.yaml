@@ -18,24 +18,18 @@
 #   oscillation); gain margin >= 2 (every feedback gain x 2: still stable, oscillation_count
 #   <= 2); delay margin >= 1 sample (sim.delay 1 at the nominal gains: the same).
 #
-# PID record (ehbench tune experiments/comparison.yaml --controller pid --out
-#   results/tune/comparison_pid.yaml; 2026-12-12; rig preset `paper`, rig digest
-#   6da9e2be8da820ca = ehbench.tune.provenance, K_s 5 MN/m, V 40 cm^3, spool 100 Hz/0.6,
-#   hose model on):
-#   controller: {kind: pid, Kp: 2.259014077539678e-06, Ki: 0.0007719639010815244,
-#                Kd: 2.4084234590634847e-09, tau_d: 0.001}
-#   Ti = Kp/Ki = 2.926 ms, Td = Kd/Kp = 1.066 ms, gain 0.500 Kp0 (Kp0 = 750 1/s / g_F)
-#   objective: ITAE 0.6180 N s^2 (best grid shape 0.6416)
-#   criteria: steady-state error 7.8e-5 of the step, oscillation_count 0, status ok;
-#     gains x 2: ok, oscillation_count 2; one extra sample of delay: ok, oscillation_count 2;
-#     feasible; measured gain margin in [2.000, 2.005)
-#   search: each shape (Ti, Td) at the largest gain meeting both margins (scan down from
-#     2 Kp0 by sqrt 2, 6 log bisections: 0.55 % resolution); grid log10 Ti -3.5:0.5:-1.5,
-#     log10 Td -4:0.5:-2 [s]; then Nelder-Mead (bounded to the grid box, xatol 0.01 decade,
-#     fatol 0.005, maxfev 80), converged; 57 shapes, 1193 simulations; no random numbers
-#   To give the gains explicitly:
-#     --set controller.kind=pid --set controller.Kp=2.259014077539678e-06
-#     --set controller.Ki=0.0007719639010815244 --set controller.Kd=2.4084234590634847e-09
+# PID: the default is the SIMC PI (Skogestad 2003) from the plant measured on this rig,
+#   `ehbench tune experiments/comparison.yaml --controller pid --rule simc`; its full record
+#   (identified k', theta, Ku, Pu, tau_c, every criterion, provenance) is
+#   experiments/tuning/pid_simc.yaml, with the Tyreus-Luyben and min-ITAE records beside it.
+#   `make tune` re-runs all three and rewrites the records, the PIDParams defaults and the
+#   pid_rules groups of experiments/robustness.yaml (docs/controllers.md, "Tuning rules").
+#   SIMC on the paper preset (2026-12-15, rig digest in the record): k' = 5.53e7 N/(A s)
+#   (step test), Ku = 7.20e-6 A/N, Pu = 9.17 ms (ultimate-gain test), theta = Pu/4 =
+#   2.29 ms, tau_c = 2 theta (theta and 1.5 theta fail a margin):
+#   controller: {kind: pid, Kp: 2.6310311366701227e-06, Ki: 9.568912490987957e-05, Kd: 0.0}
+#   Kc = 2.631e-6 A/N, tau_I = 27.5 ms; gains x 2: ok, 0 sign changes; one extra sample of
+#   delay: ok, 0; measured gain margin in [2.217, 2.223); feasible.
 #
 # LSFI record (ehbench tune experiments/comparison.yaml --controller lsfi --out
 #   results/tune/comparison_lsfi.yaml; 2026-12-12; same rig):

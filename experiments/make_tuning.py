@@ -63,7 +63,9 @@ def write_block(text: str, block: str) -> str:
 
 def write_defaults(text: str, kp: float, ki: float, kd: float) -> str:
     for name, value in (("Kp", kp), ("Ki", ki), ("Kd", kd)):
-        text, n = re.subn(rf"(    {name}: float = fld\(\n        )[^,]+,", rf"\g<1>{value!r},", text)
+        text, n = re.subn(
+            rf"(    {name}: float = fld\(\n        )[^,]+,", rf"\g<1>{value!r},", text
+        )
         if n != 1:
             raise SystemExit(f"{PID_PY}: the default of {name} not found")
     return text

@@ -21,16 +21,23 @@ from ehbench.core.strict import SpecError, merge
 from ehbench.sim.evaluate import evaluate
 from ehbench.study.spec import load_spec
 from ehbench.tune import (
+    RULES,
     Criteria,
     Evaluation,
+    IPDModel,
     TuneSettings,
     check_case,
+    fit_ipd,
     itae,
+    parallel,
     result_dict,
     result_yaml,
     scaled,
+    simc_pi,
     tune_lsfi,
     tune_pid,
+    tune_rule,
+    tyreus_luyben,
 )
 from ehbench.tune import evaluate as tune_evaluate
 
@@ -48,6 +55,27 @@ def case():
 @pytest.fixture(scope="module")
 def tuned(case):
     return tune_pid(case)
+
+
+@pytest.fixture(scope="module")
+def simc(case):
+    return tune_rule(case, "simc")
+
+
+@pytest.fixture(scope="module")
+def tyreus(case):
+    return tune_rule(case, "tyreus-luyben")
+
+
+def _make_tuning():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "make_tuning", ROOT / "experiments" / "make_tuning.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 @pytest.fixture(scope="module")
@@ -170,13 +198,136 @@ def test_the_search_moves_beyond_the_best_grid_shape(case, tuned):
     assert tuned.converged
 
 
-def test_pid_defaults_are_the_tuned_gains_of_the_comparison_spec(tuned):
-    """docs/controllers.md and experiments/comparison.yaml say the PIDParams defaults come
-    from `ehbench tune experiments/comparison.yaml --controller pid`; if the rig preset or
-    the tuning changes, re-run it and update the defaults and the YAML record."""
+STALE = (
+    "stale: the rig preset or the tuning changed; run `make tune` "
+    "(experiments/make_tuning.py) and commit what it rewrites"
+)
+
+
+def test_pid_defaults_are_the_simc_gains_of_the_comparison_spec(simc):
+    """docs/controllers.md and experiments/comparison.yaml say the PIDParams defaults are the
+    SIMC PI of `ehbench tune experiments/comparison.yaml --controller pid --rule simc`."""
     d = PIDParams()
     for name in ("Kp", "Ki", "Kd", "tau_d"):
-        assert getattr(d, name) == pytest.approx(getattr(tuned.params, name), rel=1e-9), name
+        fresh = getattr(simc.params, name)
+        assert getattr(d, name) == pytest.approx(fresh, rel=1e-9, abs=1e-300), (
+            f"PIDParams.{name} = {getattr(d, name)!r}, a fresh SIMC tune gives {fresh!r}: {STALE}"
+        )
+
+
+def test_pid_rules_groups_are_the_fresh_gains_of_every_rule(simc, tyreus, tuned):
+    """The generated block of experiments/robustness.yaml holds each rule's fresh gains."""
+    mt = _make_tuning()
+    gains = {r.rule if hasattr(r, "rule") else "min-itae": (r.params.Kp, r.params.Ki, r.params.Kd)
+             for r in (simc, tyreus, tuned)}  # fmt: skip
+    block = mt.rule_groups({rule: gains[rule] for rule in RULES})
+    assert block in (ROOT / "experiments" / "robustness.yaml").read_text(), STALE
+
+
+def test_simc_default_meets_every_criterion_by_independent_runs(case, simc):
+    c = simc.settings.criteria
+    assert simc.feasible and simc.tau_c_tried[-1] == (2.0, True)
+    traj, m = evaluate(_with(case, simc.params))
+    for suffix, ev in zip(("", "_down"), traj.events, strict=True):
+        assert abs(m["steady_state_error_N" + suffix]) <= c.ss_tol * abs(ev.F_to - ev.F_from)
+        assert m["oscillation_count" + suffix] <= c.max_oscillations
+    assert _passes(case, scaled(simc.params, c.gain_margin), c)
+    assert _passes(_delayed(case), simc.params, c)
+    # negative control: the tighter tau_c tried before fails a criterion, by an ordinary run
+    f = simc.tau_c_tried[-2][0]
+    th = simc.ultimate.pu / 4.0
+    kc, ti = simc_pi(simc.model.k_prime, th, f * th)
+    hotter = parallel(simc.params, kc, ti, 0.0)
+    assert not (_passes(case, scaled(hotter, c.gain_margin), c)
+                and _passes(_delayed(case), hotter, c))  # fmt: skip
+
+
+def test_ultimate_gain_brackets_the_onset_of_a_sustained_oscillation(case, simc):
+    """The P-only loop at the bracket's lower end settles, at its upper end it keeps
+    oscillating, with the measured period (independent runs, own detector)."""
+    from ehbench.tune.rules import p_only
+
+    u = simc.ultimate
+
+    def hold_amp(kp):
+        traj, _ = evaluate(_with(case, p_only(simc.params, kp)))
+        t, fm = traj["t"], traj["F_m"]
+        w = (t > 0.45) & (t < 0.6 - 0.07)
+        y = fm[w] - np.polyval(np.polyfit(t[w], fm[w], 1), t[w])
+        return np.ptp(y) / 2
+
+    assert hold_amp(0.9 * u.ku_lo) < 1.0  # N: decayed
+    assert hold_amp(1.1 * u.ku_hi) > 6.0  # N: sustained (0.2 % of the 3 kN step)
+    assert 0.005 < u.pu < 0.02
+
+
+def test_tyreus_luyben_gains_are_the_closed_form_of_the_measured_ultimate_point(tyreus):
+    u = tyreus.ultimate
+    p = tyreus.params
+    assert p.Kp == pytest.approx(u.ku / 2.2, rel=1e-12)
+    assert p.Kp / p.Ki == pytest.approx(2.2 * u.pu, rel=1e-12)
+    assert p.Kd / p.Kp == pytest.approx(u.pu / 6.3, rel=1e-12)
+
+
+# --- the rules on an exact integrator with delay ------------------------------------------
+
+
+def _ipd_record(k_prime, theta, kp, ts=1e-3, n=120, sub=200, step=3000.0, k_step=20):
+    """A sampled P loop on k' e^{-theta s}/s: u[k] = kp (F_d[k] - F(t_k)), held; F by
+    fine Euler (exact for a held input between switching instants)."""
+    dt = ts / sub
+    t = np.arange(n) * ts
+    u = np.zeros(n)
+    f_samples = np.zeros(n)
+    f = 0.0
+    for k in range(n):
+        f_samples[k] = f
+        u[k] = kp * ((step if k >= k_step else 0.0) - f)
+        for j in range(sub):
+            tj = k * ts + j * dt
+            kd = int(np.floor((tj - theta) / ts + 1e-9))
+            f += k_prime * (u[kd] if kd >= 0 else 0.0) * dt
+    return t, u, f_samples
+
+
+@pytest.mark.parametrize("theta", [0.6e-3, 2.3e-3])
+def test_fit_ipd_returns_the_known_plant(theta):
+    k_prime = 5.5e7
+    t, u, y = _ipd_record(k_prime, theta, kp=0.2 / (k_prime * 2e-3))
+    m = fit_ipd(t, u, y, 0.019, 0.1, 0.01, 1e-5)
+    assert m.k_prime == pytest.approx(k_prime, rel=5e-3)
+    assert m.theta == pytest.approx(theta, abs=2e-5)
+    assert m.residual < 1e-3
+
+
+def test_fit_ipd_negative_control_a_lag_is_no_delay():
+    """A plant with a first-order lag instead of the delay: the fitted model misfits
+    (residual 10x the exact case's) and its theta is not the lag."""
+    k_prime, tau, ts = 5.5e7, 2.3e-3, 1e-3
+    t = np.arange(120) * ts
+    u = np.where(t >= 0.02, 1e-3, 0.0)
+    x = np.zeros_like(t)  # lagged input, exact for a held input
+    for k in range(1, t.size):
+        x[k] = u[k - 1] + (x[k - 1] - u[k - 1]) * np.exp(-ts / tau)
+    y = k_prime * np.concatenate([[0.0], np.cumsum(0.5 * (x[1:] + x[:-1]) * ts)])
+    m = fit_ipd(t, u, y, 0.019, 0.1, 0.01, 1e-5)
+    assert m.residual > 1e-3
+
+
+def test_simc_and_tyreus_luyben_closed_forms():
+    k, th = 5.5e7, 2.3e-3
+    kc, ti = simc_pi(k, th, th)
+    assert kc == pytest.approx(1.0 / (2.0 * k * th), rel=1e-15) and ti == pytest.approx(8 * th)
+    kc2, ti2 = simc_pi(k, th, 2 * th)
+    assert kc2 == pytest.approx(1.0 / (3.0 * k * th)) and ti2 == pytest.approx(12 * th)
+    assert tyreus_luyben(3.0, 0.01) == pytest.approx((3.0 / 2.2, 0.022, 0.01 / 6.3))
+    p = parallel(PIDParams(), kc, ti, 1e-3)
+    assert (p.Kp, p.Ki, p.Kd) == pytest.approx((kc, kc / ti, kc * 1e-3))
+    # the IPD model's ultimate point: |G(j w_u)| Ku = 1 at the -180 deg crossing
+    m = IPDModel(k, th, 0.0, 0.0, 0.0)
+    w_u = 2 * math.pi / m.pu
+    assert -90.0 - math.degrees(w_u * th) == pytest.approx(-180.0)
+    assert m.ku * k / w_u == pytest.approx(1.0)
 
 
 def test_lsfi_defaults_are_the_tuned_poles_of_the_comparison_spec(tuned_lsfi):
@@ -266,7 +417,9 @@ def test_cli_tune_writes_the_yaml_with_its_provenance(tmp_path, tuned_lsfi):
     ("args", "message"),
     [(["--controller", "smc"], "--controller 'smc'"),
      (["--controller", "pid", "--set", "rig.valve.Cvx=1"], "rig.valve.Cvx"),
-     (["--controller", "pid", "--set", "sim.delay=1"], "sim.delay")],
+     (["--controller", "pid", "--set", "sim.delay=1"], "sim.delay"),
+     (["--controller", "lsfi", "--rule", "simc"], "--rule 'simc'"),
+     (["--controller", "pid", "--rule", "ziegler"], "--rule 'ziegler'")],
 )  # fmt: skip
 def test_cli_tune_bad_input_is_one_line_exit_2(args, message):
     res = CliRunner().invoke(app, ["tune", str(COMPARISON), *args])

@@ -73,8 +73,12 @@ def tune(
     out: Annotated[Path | None, out_opt("Also write the YAML here.")] = None,
     rule: Annotated[
         str | None,
-        typer.Option("--rule", metavar="RULE", help="PID tuning rule: simc, tyreus-luyben, "
-                     "min-itae (default: min-itae; docs/controllers.md)."),  # fmt: skip
+        typer.Option(
+            "--rule",
+            metavar="RULE",
+            help="PID tuning rule: simc, tyreus-luyben, "
+            "min-itae (default: min-itae; docs/controllers.md).",
+        ),  # fmt: skip
     ] = None,
     set_: SetOpt = None,
 ) -> None:
@@ -87,7 +91,9 @@ def tune(
     if rule is not None and (controller != "pid" or rule not in RULES):
         fail(f"--rule {rule!r}: expected one of {', '.join(RULES)} with --controller pid")
     sets = "".join(f" --set {item}" for item in set_ or [])
-    command = f"ehbench tune {spec} --controller {controller}{' --rule ' + rule if rule else ''}{sets}"
+    command = (
+        f"ehbench tune {spec} --controller {controller}{' --rule ' + rule if rule else ''}{sets}"
+    )
     loaded = load_spec(spec, set_ or [])
     if rule is not None:
         result = tune_pid_by(loaded.base, rule)

@@ -13,12 +13,13 @@
 - Output saturated at the model's ``i_rated``; the model's current offset i_v,off is added
   after the saturation, as in the NLC.
 
-Gains are SI: Kp [A/N], Ki [A/(N s)], Kd [A s/N]. The defaults are the gains that
-``ehbench tune experiments/comparison.yaml --controller pid`` finds for the ``paper`` rig
-preset (minimum ITAE under zero steady-state error, no sustained oscillation, gain margin 2
-and a delay margin of one sample, all by simulation on the rig; see :mod:`ehbench.tune`,
-``docs/controllers.md`` and the provenance in ``experiments/comparison.yaml``):
-Ti = Kp/Ki = 2.93 ms, Td = Kd/Kp = 1.07 ms. ``tests/test_tune.py`` checks that a fresh
+Gains are SI: Kp [A/N], Ki [A/(N s)], Kd [A s/N]. The defaults are the SIMC PI of
+``ehbench tune experiments/comparison.yaml --controller pid --rule simc`` for the ``paper``
+rig preset (Skogestad 2003, from the plant measured on the rig: k' by a closed-loop step
+test, theta = Pu/4 by an ultimate-gain test, tau_c the first multiple of theta meeting
+gain margin 2 and a delay margin of one sample; see :mod:`ehbench.tune.rules`,
+``docs/controllers.md`` and the record ``experiments/tuning/pid_simc.yaml``). ``make tune``
+rewrites them (and the other rules' records); ``tests/test_tune.py`` checks that a fresh
 tune still gives them.
 """
 

@@ -24,7 +24,7 @@ matplotlib.use("Agg")  # before anything draws; the report never needs a display
 
 from ehbench import store  # noqa: E402
 from ehbench.analysis import claims as cl  # noqa: E402
-from ehbench.report import html, tables  # noqa: E402
+from ehbench.report import html, tables, tuning_table  # noqa: E402
 from ehbench.report.cases import Reader, set_heading, set_name, verdict_counts  # noqa: E402
 from ehbench.report.drawing import Drawn, history_item, save  # noqa: E402
 from ehbench.report.plan import Item, plan  # noqa: E402
@@ -140,6 +140,9 @@ def _write_files(out: Path, results_path: Path, r: _Read, t_start: float) -> lis
     """metrics.md, metrics.csv, claims.md and index.html; every file of the report."""
     steps: Mapping[str, float] = {rid: info.step_N for rid, info in r.infos.items()}
     mtables = tables.metric_tables(r.records, steps)
+    family = tuning_table.family_table(r.records, steps)  # the PID rules (pid_rules.*)
+    if family is not None:
+        mtables.insert(0, family)
     files = [p for d in r.drawn for p in d.files]
     files.append(_write(out / "metrics.md", tables.metrics_markdown(mtables, results_path.name)))
     files.append(_write(out / "metrics.csv", tables.metrics_csv(r.records)))

@@ -84,6 +84,7 @@ from ehbench.tune.pid import (
     shape_at_margin,
     tune_pid,
 )
+from ehbench.tune.provenance import provenance, result_dict, result_yaml
 from ehbench.tune.rules import (
     RULES,
     IPDModel,
@@ -96,15 +97,15 @@ from ehbench.tune.rules import (
     tune_rule,
     tyreus_luyben,
 )
-from ehbench.tune.provenance import provenance, result_dict, result_yaml
 
 __all__ = [
-    "KIND_OF", "RULES", "TUNERS", "IPDModel", "RuleResult", "RuleSettings", "Ultimate",
-    "fit_ipd", "parallel", "simc_pi", "tune_rule", "tyreus_luyben", "Bench", "Checks", "Criteria", "Evaluation", "LSFITuneResult",
-    "LSFITuneSettings", "Shape", "TuneResult", "TuneSettings", "base_lsfi", "base_pid",
-    "check_case", "evaluate", "gain_unit", "grid_points", "itae", "lsfi_family", "lsfi_grid",
-    "passes", "pid_of", "provenance", "result_dict", "result_yaml", "run", "scaled",
-    "shape_at_margin", "step_measures", "tune_lsfi", "tune_pid", "tune_pid_by",
+    "Bench", "Checks", "Criteria", "Evaluation", "IPDModel", "KIND_OF", "LSFITuneResult",
+    "LSFITuneSettings", "RULES", "RuleResult", "RuleSettings", "Shape", "TUNERS", "TuneResult",
+    "TuneSettings", "Ultimate", "base_lsfi", "base_pid", "check_case", "evaluate", "fit_ipd",
+    "gain_unit", "grid_points", "itae", "lsfi_family", "lsfi_grid", "parallel", "passes",
+    "pid_of", "provenance", "result_dict", "result_yaml", "run", "scaled", "shape_at_margin",
+    "simc_pi", "step_measures", "tune_lsfi", "tune_pid", "tune_pid_by", "tune_rule",
+    "tyreus_luyben",
 ]  # fmt: skip
 
 #: Tuning routines by controller kind (``ehbench tune --controller KIND``).
