@@ -74,7 +74,7 @@ def test_nominal_set_is_the_robustness_study(gen, cases):
     plain = {
         (c.study, c.position): c.run_id
         for c in robust
-        if parse_set(c.study)[1] == "" and c.study in gen.GROUPS
+        if c.study in gen.GROUPS and parse_set(c.study)[1] == ""
     }
     nominal = {
         (c.study.removesuffix("@nominal"), c.position): c.run_id
