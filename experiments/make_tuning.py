@@ -3,9 +3,10 @@ they are used (``make tune``; docs/controllers.md, "Tuning rules"):
 
 - ``experiments/tuning/pid_<rule>.yaml``: the record of each rule (``ehbench tune --rule``);
 - the ``PIDParams`` defaults in ``ehbench/control/pid.py``: the SIMC gains;
-- the generated block of ``experiments/robustness.yaml``: the groups ``pid_rules.<rule>``,
-  each rule's PID nominal, with every gain x 2, with one extra sample of delay and with Ki
-  x 0.25 (C14), which ``ehbench.report.tuning_table`` reads.
+- the generated block of ``experiments/robustness.yaml``: the groups ``pid_rules.<rule>``
+  (and ``pid_rules_alt.<rule>`` on the second reference), each rule's PID nominal, with
+  every gain x 2, with one extra sample of delay and with Ki x 0.25 (C14), which
+  ``ehbench.report.tuning_table`` reads.
 
 Run after any change to the rig preset or the tuning; ``tests/test_tune.py`` fails with the
 command to run when the defaults or the block are stale. Only this file writes them.
@@ -35,22 +36,24 @@ KI_FACTOR = 0.25  #: C14's factor (ehbench.analysis.claims.checks_fig4.C14_KI_FA
 
 
 def rule_groups(gains: dict[str, tuple[float, float, float]]) -> str:
-    """The generated block: one zip group per rule, four cases (nominal, gains x 2, one
-    extra sample of delay, Ki x 0.25)."""
+    """The generated block: one zip group per rule and reference (``pid_rules.<rule>`` on
+    the nominal reference, ``pid_rules_alt.<rule>`` on the second one, the file's ``*alt``
+    anchor), four cases each: nominal, gains x 2, one extra sample of delay, Ki x 0.25."""
     lines = [BEGIN]
-    for rule, (kp, ki, kd) in gains.items():
-        lines += [
-            f"  pid_rules.{rule}:",
-            f"    description: PID by the {rule} rule; nominal, gains x 2, one extra sample of "
-            f"delay, Ki x {KI_FACTOR:g}",
-            "    mode: zip",
-            "    set: {controller.kind: pid}",
-            "    vary:",
-            f"      controller.Kp: [{kp!r}, {2 * kp!r}, {kp!r}, {kp!r}]",
-            f"      controller.Ki: [{ki!r}, {2 * ki!r}, {ki!r}, {KI_FACTOR * ki!r}]",
-            f"      controller.Kd: [{kd!r}, {2 * kd!r}, {kd!r}, {kd!r}]",
-            "      sim.delay: [0, 0, 1, 0]",
-        ]
+    for prefix, ref in (("pid_rules", ""), ("pid_rules_alt", "<<: *alt, ")):
+        for rule, (kp, ki, kd) in gains.items():
+            lines += [
+                f"  {prefix}.{rule}:",
+                f"    description: PID by the {rule} rule; nominal, gains x 2, one extra "
+                f"sample of delay, Ki x {KI_FACTOR:g}",
+                "    mode: zip",
+                f"    set: {{{ref}controller.kind: pid}}",
+                "    vary:",
+                f"      controller.Kp: [{kp!r}, {2 * kp!r}, {kp!r}, {kp!r}]",
+                f"      controller.Ki: [{ki!r}, {2 * ki!r}, {ki!r}, {KI_FACTOR * ki!r}]",
+                f"      controller.Kd: [{kd!r}, {2 * kd!r}, {kd!r}, {kd!r}]",
+                "      sim.delay: [0, 0, 1, 0]",
+            ]
     return "\n".join([*lines, END])
 
 

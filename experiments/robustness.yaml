@@ -149,4 +149,31 @@ groups:
       controller.Ki: [0.0007719639010815244, 0.0015439278021630487, 0.0007719639010815244, 0.0001929909752703811]
       controller.Kd: [2.4084234590634847e-09, 4.816846918126969e-09, 2.4084234590634847e-09, 2.4084234590634847e-09]
       sim.delay: [0, 0, 1, 0]
+  pid_rules_alt.simc:
+    description: PID by the simc rule; nominal, gains x 2, one extra sample of delay, Ki x 0.25
+    mode: zip
+    set: {<<: *alt, controller.kind: pid}
+    vary:
+      controller.Kp: [2.6310311366701227e-06, 5.262062273340245e-06, 2.6310311366701227e-06, 2.6310311366701227e-06]
+      controller.Ki: [9.568912490987957e-05, 0.00019137824981975914, 9.568912490987957e-05, 2.3922281227469893e-05]
+      controller.Kd: [0.0, 0.0, 0.0, 0.0]
+      sim.delay: [0, 0, 1, 0]
+  pid_rules_alt.tyreus-luyben:
+    description: PID by the tyreus-luyben rule; nominal, gains x 2, one extra sample of delay, Ki x 0.25
+    mode: zip
+    set: {<<: *alt, controller.kind: pid}
+    vary:
+      controller.Kp: [3.2714070665310525e-06, 6.542814133062105e-06, 3.2714070665310525e-06, 3.2714070665310525e-06]
+      controller.Ki: [0.0001622444152602218, 0.0003244888305204436, 0.0001622444152602218, 4.056110381505545e-05]
+      controller.Kd: [4.759224461345731e-09, 9.518448922691462e-09, 4.759224461345731e-09, 4.759224461345731e-09]
+      sim.delay: [0, 0, 1, 0]
+  pid_rules_alt.min-itae:
+    description: PID by the min-itae rule; nominal, gains x 2, one extra sample of delay, Ki x 0.25
+    mode: zip
+    set: {<<: *alt, controller.kind: pid}
+    vary:
+      controller.Kp: [2.259014077539678e-06, 4.518028155079356e-06, 2.259014077539678e-06, 2.259014077539678e-06]
+      controller.Ki: [0.0007719639010815244, 0.0015439278021630487, 0.0007719639010815244, 0.0001929909752703811]
+      controller.Kd: [2.4084234590634847e-09, 4.816846918126969e-09, 2.4084234590634847e-09, 2.4084234590634847e-09]
+      sim.delay: [0, 0, 1, 0]
   # --- end pid_rules ---

@@ -140,9 +140,7 @@ def _write_files(out: Path, results_path: Path, r: _Read, t_start: float) -> lis
     """metrics.md, metrics.csv, claims.md and index.html; every file of the report."""
     steps: Mapping[str, float] = {rid: info.step_N for rid, info in r.infos.items()}
     mtables = tables.metric_tables(r.records, steps)
-    family = tuning_table.family_table(r.records, steps)  # the PID rules (pid_rules.*)
-    if family is not None:
-        mtables.insert(0, family)
+    mtables[:0] = tuning_table.family_tables(r.records, steps)  # the PID rules (pid_rules*)
     files = [p for d in r.drawn for p in d.files]
     files.append(_write(out / "metrics.md", tables.metrics_markdown(mtables, results_path.name)))
     files.append(_write(out / "metrics.csv", tables.metrics_csv(r.records)))

@@ -1,4 +1,5 @@
-"""The PID family table: each tuning rule's PID (groups ``pid_rules.<rule>``, written by
+"""The PID family table: each tuning rule's PID (groups ``pid_rules.<rule>``, and
+``pid_rules_alt.<rule>`` on the second reference against ``comparison_alt``, written by
 ``make tune``) with its gains, step metrics, margins and the PID claims C2, C3 and C14
 judged with it, all from the stored runs (pure: records in, a Table out).
 
@@ -18,7 +19,7 @@ from ehbench.analysis.claims import C2_MAX_SS_ERROR, C2_MIN_EXCESS
 from ehbench.report.tables import Table
 from ehbench.store import RunRecord
 
-PREFIX = "pid_rules."
+SUFFIXES = ("", "_alt")  #: the nominal reference and the second one (claim sets)
 MAX_OSCILLATIONS = 2  #: ehbench.tune.Criteria.max_oscillations
 HEADER = (
     "rule", "Kp [mA/kN]", "Ki [mA/(kN s)]", "Kd [mA ms/kN]", "overshoot [%]", "lag [ms]",
@@ -47,15 +48,24 @@ def _ok(b: bool) -> str:
     return "holds" if b else "fails"
 
 
-def family_table(records: Sequence[RunRecord], steps: Mapping[str, float]) -> Table | None:
-    """The table, or None if the results hold no ``pid_rules.*`` group."""
+def family_tables(records: Sequence[RunRecord], steps: Mapping[str, float]) -> list[Table]:
+    """The table of each reference present: ``pid_rules.*`` against ``comparison``,
+    ``pid_rules_alt.*`` against ``comparison_alt``."""
+    out = [family_table(records, steps, suffix) for suffix in SUFFIXES]
+    return [t for t in out if t is not None]
+
+
+def family_table(records: Sequence[RunRecord], steps: Mapping[str, float],
+                 suffix: str = "") -> Table | None:  # fmt: skip
+    """The table, or None if the results hold no ``pid_rules<suffix>.*`` group."""
+    prefix = f"pid_rules{suffix}."
     groups: dict[str, list[RunRecord]] = {}
     for r in records:
-        if r.study.startswith(PREFIX):
-            groups.setdefault(r.study[len(PREFIX) :], []).append(r)
+        if r.study.startswith(prefix):
+            groups.setdefault(r.study.removeprefix(prefix), []).append(r)
     if not groups:
         return None
-    comp = {r.controller: r for r in records if r.study == "comparison"}
+    comp = {r.controller: r for r in records if r.study == f"comparison{suffix}"}
     rows = []
     for rule, recs in groups.items():
         recs = sorted(recs, key=lambda r: r.position)
@@ -93,4 +103,5 @@ def family_table(records: Sequence[RunRecord], steps: Mapping[str, float]) -> Ta
             c3,
             c14,
         ))  # fmt: skip
-    return Table("PID family: each tuning rule (groups pid_rules.*)", HEADER, tuple(rows))
+    which = "second reference, " if suffix else ""
+    return Table(f"PID family: each tuning rule ({which}groups {prefix}*)", HEADER, tuple(rows))
