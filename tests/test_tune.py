@@ -224,6 +224,23 @@ def test_pid_rules_groups_are_the_fresh_gains_of_every_rule(simc, tyreus, tuned)
     assert block in (ROOT / "experiments" / "robustness.yaml").read_text(), STALE
 
 
+def test_make_tuning_rewrites_only_what_it_owns():
+    """Writing the current gains back changes neither file (the rewrite is mechanical and
+    idempotent); other gains change exactly the three defaults."""
+    mt = _make_tuning()
+    d = PIDParams()
+    src = mt.PID_PY.read_text()
+    assert mt.write_defaults(src, d.Kp, d.Ki, d.Kd) == src
+    other = mt.write_defaults(src, 1.0, 2.0, 3.0)
+    changed = [a for a, b in zip(src.splitlines(), other.splitlines(), strict=True) if a != b]
+    assert len(changed) == 3 and {"        1.0,", "        2.0,", "        3.0,"} == set(
+        mt.write_defaults(src, 1.0, 2.0, 3.0).splitlines()
+    ) & {"        1.0,", "        2.0,", "        3.0,"}
+    rob = mt.ROBUSTNESS.read_text()
+    block = rob[rob.index(mt.BEGIN) : rob.index(mt.END) + len(mt.END)]
+    assert mt.write_block(rob, block) == rob
+
+
 def test_simc_default_meets_every_criterion_by_independent_runs(case, simc):
     c = simc.settings.criteria
     assert simc.feasible and simc.tau_c_tried[-1] == (2.0, True)

@@ -247,6 +247,9 @@ def ultimate_gain(bench: Bench, base: PIDParams, kp0: float, s: RuleSettings) ->
         mid = math.sqrt(lo * hi)
         lo, hi = (lo, mid) if _sustained(bench.run(p_only(base, mid)), s)[0] else (mid, hi)
     _, pu = _sustained(bench.run(p_only(base, hi)), s)
+    if not math.isfinite(pu):
+        raise RuntimeError(f"ultimate-gain test: no period measured at {hi / kp0:.4g} Kp0 (run "
+                           "not ok or fewer than 3 zero crossings in osc_window)")  # fmt: skip
     return Ultimate(math.sqrt(lo * hi), lo, hi, pu, bench.n - n0)
 
 
