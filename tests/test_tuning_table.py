@@ -11,8 +11,8 @@ STEP = 3000.0
 
 def _rec(study, pos, controller="pid", status="ok", **metrics):
     base = {"overshoot_pct": 0.0, "lag_s": 1e-3, "rise_time_s": 0.04, "max_travel_mm": 0.6,
-            "peak_current_mA": 1.6, "steady_state_error_N": 0.1, "oscillation_count": 0.0,
-            "oscillation_count_down": 0.0}  # fmt: skip
+            "peak_current_mA": 1.6, "steady_state_error_N": 0.1, "settling_time_s": 0.04,
+            "oscillation_count": 0.0, "oscillation_count_down": 0.0}  # fmt: skip
     base.update(metrics)
     params = {"controller.Kp": 2e-6, "controller.Ki": 1e-4, "controller.Kd": 0.0}
     return RunRecord(f"{study}-{pos}-{controller}", study, pos, "x", controller, params, {},
@@ -21,7 +21,7 @@ def _rec(study, pos, controller="pid", status="ok", **metrics):
 
 def _records(**nominal):
     comp = [_rec("comparison", 0, "nlc", overshoot_pct=0.01, max_travel_mm=0.60,
-                 peak_current_mA=1.70),
+                 peak_current_mA=1.70, settling_time_s=0.035),
             _rec("comparison", 2, "lsfi", max_travel_mm=0.60, peak_current_mA=1.50)]  # fmt: skip
     group = [
         _rec("pid_rules.simc", 0, **{"overshoot_pct": 3.9, "max_travel_mm": 0.62,
@@ -44,7 +44,7 @@ def test_the_table_judges_margins_and_claims_from_the_stored_runs():
     assert row["rule"] == "simc"
     assert row["gains x 2"].startswith("holds")
     assert row["+1 sample delay"].startswith("fails")  # 3 sign changes on the removal
-    assert row["C2"] == "holds" and row["C3"] == "holds"
+    assert row["C2"] == "holds" and row["C3"] == "holds" and row["C5"] == "holds"
     assert row["C14 (Ki x 0.25: overshoot, e_ss)"].startswith("holds (0.40 %")
     assert row["Kp [mA/kN]"] == "2"
 
@@ -53,7 +53,7 @@ def test_each_verdict_can_fail():
     row = _row(_records(overshoot_pct=2.9))  # not 3 points above the NLC
     assert row["C2"] == "fails"
     row = _row(_records(peak_current_mA=1.65))  # below the NLC's 1.70
-    assert row["C3"] == "fails"
+    assert row["C3"] == "fails" and row["C5"] == "fails"
     recs = _records()
     recs[-1] = dataclasses.replace(recs[-1], metrics={**recs[-1].metrics, "overshoot_pct": 5.0})
     assert _row(recs)["C14 (Ki x 0.25: overshoot, e_ss)"].startswith("fails")

@@ -1,12 +1,12 @@
 """The PID family table: each tuning rule's PID (groups ``pid_rules.<rule>``, and
 ``pid_rules_alt.<rule>`` on the second reference against ``comparison_alt``, written by
-``make tune``) with its gains, step metrics, margins and the PID claims C2, C3 and C14
+``make tune``) with its gains, step metrics, margins and the PID claims C2, C3, C5 and C14
 judged with it, all from the stored runs (pure: records in, a Table out).
 
 Each group holds four runs in this order (experiments/make_tuning.py): the nominal PID,
 every gain x 2, one extra sample of delay, Ki x 0.25. A margin holds if its run is stable
 with at most `MAX_OSCILLATIONS` sign changes on both steps (``ehbench.tune.Criteria``).
-C2 and C3 compare with the NLC and LSFI runs of the ``comparison`` group, C14 with the
+C2, C3 and C5 compare with the NLC and LSFI runs of the ``comparison`` group, C14 with the
 group's own Ki x 0.25 run, by the thresholds of ``ehbench.analysis.claims``.
 """
 
@@ -24,7 +24,7 @@ MAX_OSCILLATIONS = 2  #: ehbench.tune.Criteria.max_oscillations
 HEADER = (
     "rule", "Kp [mA/kN]", "Ki [mA/(kN s)]", "Kd [mA ms/kN]", "overshoot [%]", "lag [ms]",
     "rise [ms]", "max travel [mm]", "peak abs(i) [mA]", "e_ss [% of step]", "gains x 2",
-    "+1 sample delay", "C2", "C3", "C14 (Ki x 0.25: overshoot, e_ss)",
+    "+1 sample delay", "C2", "C3", "C5", "C14 (Ki x 0.25: overshoot, e_ss)",
 )  # fmt: skip
 
 
@@ -82,6 +82,12 @@ def family_table(records: Sequence[RunRecord], steps: Mapping[str, float],
         if "nlc" in comp and "lsfi" in comp:
             c3 = _ok(all(_m(nom, k) > max(_m(comp[c], k) for c in ("nlc", "lsfi"))
                          for k in ("max_travel_mm", "peak_current_mA")))  # fmt: skip
+        c5 = "-"
+        if "nlc" in comp and "lsfi" in comp:
+            nlc = comp["nlc"]
+            c5 = _ok(_m(nlc, "settling_time_s") < min(_m(nom, "settling_time_s"),
+                                                      _m(comp["lsfi"], "settling_time_s"))
+                     and _m(nlc, "peak_current_mA") < _m(nom, "peak_current_mA"))  # fmt: skip
         ss_low = abs(_m(low, "steady_state_error_N"))
         c14 = _ok(_m(low, "overshoot_pct") < os_p and ss_low > abs(_m(nom, "steady_state_error_N")))
         c14 += f" ({_m(low, 'overshoot_pct'):.2f} %, {100.0 * ss_low / step:.3f} %)"
@@ -101,6 +107,7 @@ def family_table(records: Sequence[RunRecord], steps: Mapping[str, float],
             _margin(late),
             c2,
             c3,
+            c5,
             c14,
         ))  # fmt: skip
     which = "second reference, " if suffix else ""
