@@ -87,6 +87,11 @@ def main() -> None:
         gains[rule] = (c["Kp"], c["Ki"], c["Kd"])
         print(f"{rule}: Kp {c['Kp']:.6g} Ki {c['Ki']:.6g} Kd {c['Kd']:.6g} "
               f"(feasible: {result.feasible})")  # fmt: skip
+        if rule == "simc" and not result.feasible:
+            raise SystemExit(
+                "make_tuning: no SIMC tau_c meets the criteria on this rig (record "
+                f"{RECORDS}/pid_simc.yaml); defaults and groups left as they are"
+            )
     PID_PY.write_text(write_defaults(PID_PY.read_text(), *gains["simc"]))
     ROBUSTNESS.write_text(write_block(ROBUSTNESS.read_text(), rule_groups(gains)))
     print(f"wrote {RECORDS}/pid_*.yaml, the PIDParams defaults (simc) and the pid_rules "

@@ -62,7 +62,8 @@ def simulate(
         typer.echo(f"  {key:24s} {value:.6g}")
 
 
-@app.command()
+# a plant test that cannot be run or read (RuntimeError): one line, exit 2
+@app.command(also=(RuntimeError,))
 def tune(
     spec: Annotated[
         Path, typer.Argument(metavar="SPEC", help="Experiment spec (YAML): rig, reference, model.")

@@ -156,7 +156,7 @@ def _rule_dict(r: RuleResult) -> dict[str, Any]:
                 "Ku_between": [u.ku_lo, u.ku_hi],
                 "Pu_s": _num(u.pu),
                 "theta_effective_s": u.pu / 4.0,
-                "Ku_of_step_model_A_per_N": m.ku,
+                "Ku_of_step_model_A_per_N": _num(m.ku),
             },
             "Kc_A_per_N": r.kc,
             "tau_I_s": r.tau_i,

@@ -68,7 +68,7 @@ class RuleSettings:
                           lo=0.0, lo_open=True)  # fmt: skip
     theta_max: float = fld(0.02, "s", "largest delay of the fit's grid", lo=0.0, lo_open=True)
     theta_step: float = fld(1e-5, "s", "step of the fit's delay grid", lo=0.0, lo_open=True)
-    tau_c_factors: tuple[float, ...] = fld((1.0, 1.5, 2.0, 3.0, 4.0), "",
+    tau_c_factors: tuple[float, ...] = fld((1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0), "",
                                            "SIMC tau_c / theta tried in order")  # fmt: skip
     ku_top: float = fld(8.0, "", "largest gain of the ultimate-gain test [x Kp0]", lo=0.0,
                         lo_open=True)  # fmt: skip
@@ -97,7 +97,8 @@ class IPDModel:
     @property
     def ku(self) -> float:
         """Ultimate gain of the model [A/N]: pi / (2 k' theta)."""
-        return math.pi / (2.0 * self.k_prime * self.theta)
+        kt = self.k_prime * self.theta
+        return math.pi / (2.0 * kt) if kt > 0 else math.inf
 
     @property
     def pu(self) -> float:
@@ -215,7 +216,11 @@ def identify_ipd(bench: Bench, base: PIDParams, kp0: float,
 
 
 def _sustained(traj: Trajectory, s: RuleSettings) -> tuple[bool, float]:
-    """(the oscillation in the hold after the application is sustained, its period [s])."""
+    """(the oscillation in the hold after the application is sustained, its period [s]).
+
+    In the last ``osc_window`` of the hold, F_m less its linear trend: sustained if its
+    half peak-to-peak exceeds ``osc_tol`` of the step and it crosses zero at least 4 times
+    (two periods; a slow approach to the set point, bent, crosses its line twice)."""
     if not traj.ok:
         return True, math.nan
     ev = traj.events[0]
@@ -225,9 +230,9 @@ def _sustained(traj: Trajectory, s: RuleSettings) -> tuple[bool, float]:
     tw, yw = t[w], fm[w]
     yw = yw - np.polyval(np.polyfit(tw, yw, 1), tw)
     amp = 0.5 * float(np.ptp(yw))
-    sustained = amp > s.osc_tol * abs(ev.F_to - ev.F_from)
     k = np.nonzero(np.diff(np.signbit(yw).astype(int)) != 0)[0]
     crossings = tw[k] - yw[k] * (tw[k + 1] - tw[k]) / (yw[k + 1] - yw[k])  # interpolated
+    sustained = amp > s.osc_tol * abs(ev.F_to - ev.F_from) and crossings.size >= 4
     period = 2.0 * float(np.mean(np.diff(crossings))) if crossings.size >= 3 else math.nan
     return sustained, period
 

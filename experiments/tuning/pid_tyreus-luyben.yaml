@@ -69,6 +69,8 @@ tuning:
     - 2.0
     - 3.0
     - 4.0
+    - 6.0
+    - 8.0
     ku_top: 8.0
     ku_bisections: 12
     osc_window: 0.2
