@@ -13,12 +13,13 @@
 - Output saturated at the model's ``i_rated``; the model's current offset i_v,off is added
   after the saturation, as in the NLC.
 
-Gains are SI: Kp [A/N], Ki [A/(N s)], Kd [A s/N]. The defaults are the gains that
-``ehbench tune experiments/comparison.yaml --controller pid`` finds for the ``paper`` rig
-preset (minimum ITAE under zero steady-state error, no sustained oscillation, gain margin 2
-and a delay margin of one sample, all by simulation on the rig; see :mod:`ehbench.tune`,
-``docs/controllers.md`` and the provenance in ``experiments/comparison.yaml``):
-Ti = Kp/Ki = 2.93 ms, Td = Kd/Kp = 1.07 ms. ``tests/test_tune.py`` checks that a fresh
+Gains are SI: Kp [A/N], Ki [A/(N s)], Kd [A s/N]. The defaults are the SIMC PI of
+``ehbench tune experiments/comparison.yaml --controller pid --rule simc`` for the ``paper``
+rig preset (Skogestad 2003, from the plant measured on the rig: k' by a closed-loop step
+test, theta = Pu/4 by an ultimate-gain test, tau_c the first multiple of theta meeting
+gain margin 2 and a delay margin of one sample; see :mod:`ehbench.tune.rules`,
+``docs/controllers.md`` and the record ``experiments/tuning/pid_simc.yaml``). ``make tune``
+rewrites them (and the other rules' records); ``tests/test_tune.py`` checks that a fresh
 tune still gives them.
 """
 
@@ -45,7 +46,7 @@ class PIDParams:
     """PID on the pressure-force error with filtered derivative and clamping anti-windup."""
 
     Kp: float = fld(
-        2.259014077539678e-06,
+        2.6310311366701227e-06,
         "A/N",
         "proportional gain",
         lo=0.0,
@@ -53,7 +54,7 @@ class PIDParams:
         shown="mA/kN",
     )
     Ki: float = fld(
-        0.0007719639010815244,
+        9.568912490987957e-05,
         "A/(N*s)",
         "integral gain",
         lo=0.0,
@@ -61,7 +62,7 @@ class PIDParams:
         shown="mA/(kN*s)",
     )
     Kd: float = fld(
-        2.4084234590634847e-09,
+        0.0,
         "A*s/N",
         "derivative gain",
         lo=0.0,
