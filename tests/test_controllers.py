@@ -387,8 +387,11 @@ def test_load_pressure_nlc_rejects_an_asymmetric_model():
 
 
 def test_load_force_nlc_holds_the_specimen_force_and_the_pressure_force_carries_m_g():
-    """In the hold, F_L = F_d and F_p - F_L = m_p g (Eq 23 at rest): an independent check."""
+    """In the hold, F_L = F_d and F_p - F_L = m_p g (Eq 23 at rest): an independent check.
+    The tanh friction model, whose force vanishes at rest: the LuGre seal's presliding
+    holds part of the load at rest (33 N here), which Eq (23) does not contain."""
     doc = copy.deepcopy(BASE_DOC)
+    doc["rig"] = {"preset": "paper", "friction": {"model": "tanh"}}
     doc["controller"] = {"kind": "nlc_lf"}
     doc["reference"] = {"kind": "smooth_step", "F0": 0.0, "F1": 2000.0, "t0": 0.05, "T": 0.02}
     doc["sim"] = {"duration": 0.4}

@@ -84,7 +84,7 @@ def balance_residuals(rig, traj, **flow_kw) -> tuple[float, float]:
 
 def test_oil_balance_from_independent_flows(oil_case, oil_run):
     a = oil_case.rig.actuator
-    assert np.ptp(oil_run["x_p"]) * a.A_b > 2.5e-7  # the run moved oil (0.6 mm of travel)
+    assert np.ptp(oil_run["x_p"]) * a.A_b > 1.2e-7  # the run moved oil (0.29 mm of travel)
     bottom, top = balance_residuals(oil_case.rig, oil_run)
     assert bottom < BALANCE_TOL and top < BALANCE_TOL, (bottom, top)
 

@@ -202,7 +202,9 @@ def test_specimen_hysteresis_state_stays_in_its_bounds(nominal_case):
     """With the Dahl element on, z = (F_L - K_s (x_p - x_s0) - c_s v_p) / F_hyst recovered
     from the recorded channels saturates near +-1 through the pulse and never passes 1."""
     rig = nominal_case.rig
-    spec = dataclasses.replace(rig.specimen, F_hyst=100.0)
+    spec = dataclasses.replace(
+        rig.specimen, F_hyst=100.0, eta=0.0, x_hyst=5e-5
+    )  # 0.29 mm travel: ~6 x_hyst
     traj = simulate(dataclasses.replace(nominal_case, rig=dataclasses.replace(rig, specimen=spec)))
     assert traj.ok
     z = (traj["F_L"] - spec.K_s * (traj["x_p"] - spec.x_s0) - spec.c_s * traj["v_p"]) / 100.0

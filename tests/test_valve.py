@@ -158,7 +158,9 @@ def test_chamber_pressure_derivatives_equal_eqs_1_to_3(xp, vp, pb, pt, i):
 def test_piston_acceleration_at_rest_equals_eq_9():
     """Eq (9) at v_p = 0 (friction zero): (A_b p_b - A_t p_t - F_L)/m_p - g, with the specimen
     F_L = K_s (x_p - x_s0) + F_hyst z."""
-    rig = dataclasses.replace(paper(), specimen=dataclasses.replace(paper().specimen, F_hyst=50.0))
+    rig = dataclasses.replace(
+        paper(), specimen=dataclasses.replace(paper().specimen, F_hyst=50.0, eta=0.0)
+    )
     a, s = rig.actuator, rig.specimen
     xp, pb, pt, z = 1.5e-3, 13 * MPA, 9 * MPA, 0.4
     dx = np.empty(m.N_STATE)
@@ -243,7 +245,9 @@ def test_port_flow_runs_from_high_to_low_pressure():
 def test_dahl_hysteresis_follows_dz_dx_and_stays_bounded():
     """Dahl element: dz/dt = (v - |v| z)/x_hyst, so |z| = 1 is invariant in the direction of
     motion, also in slow motion (|v| << v_eps), where a smoothed sign would push z past 1."""
-    rig = dataclasses.replace(paper(), specimen=dataclasses.replace(paper().specimen, F_hyst=80.0))
+    rig = dataclasses.replace(
+        paper(), specimen=dataclasses.replace(paper().specimen, F_hyst=80.0, eta=0.0)
+    )
     p, x_h, v_eps = m.pack_rig(rig), rig.specimen.x_hyst, rig.friction.v_eps
     dx = np.empty(m.N_STATE)
     for v in (-10 * v_eps, -0.1 * v_eps, 0.02 * v_eps, 3 * v_eps):

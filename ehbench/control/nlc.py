@@ -5,8 +5,11 @@
 (ff = 1 in the paper; ff exists because beta_e x r in the model is exactly k_o / r with
 ff = 1 / r: both f_F and g_F scale with beta_e.)
 
-with the sign of i_v in g_F taken from the previous sample, as the paper does. Every plant
-value comes from the controller's own :class:`~ehbench.control.model.PlantModel`.
+with the sign of i_v in g_F taken from the previous sample, as the paper does
+(``sign_rule: previous``, the default). Since g_F > 0 on both branches, sgn(i_v) =
+sgn(v - f_F) solves Eq (22) exactly; ``sign_rule: exact`` uses that sign instead
+(docs/controllers.md). Every plant value comes from the controller's own
+:class:`~ehbench.control.model.PlantModel`.
 """
 
 from __future__ import annotations
@@ -38,6 +41,9 @@ from ehbench.rig.signals import Y_DFD, Y_FD, Y_PB, Y_PT, Y_V, Y_X
 
 C_KO = N_MODEL  # index of k_o in the packed vector
 C_FF = N_MODEL + 1  # index of the feed-forward gain
+C_SIGN = N_MODEL + 2  # index of the sign rule code (SIGN_RULES)
+#: controller.sign_rule values and their codes in the packed vector
+SIGN_RULES = {"previous": 0.0, "exact": 1.0}
 N_STATE = 1  # previous sign of i_v
 
 
@@ -56,14 +62,29 @@ class NLCParams:
     )
     model: PlantModel = PlantModel()
     ff: float = fld(1.0, "-", "gain on the reference derivative dF_d/dt in v (1 in Eq 22)", lo=0.0)
+    sign_rule: str = fld(
+        "previous",
+        "",
+        "sgn(i_v) in g_F: 'previous' sample's (the paper) or 'exact' = sgn(v - f_F)",
+    )
 
     def __post_init__(self) -> None:
+        if self.sign_rule not in SIGN_RULES:
+            raise ValueError(f"sign_rule: {self.sign_rule!r} is not one of {tuple(SIGN_RULES)}")
         check_bounds(self)
 
 
+def _rule(params: object) -> str:
+    """The sign rule of params (the previous sign for the NLC variants that have none)."""
+    return getattr(params, "sign_rule", "previous")
+
+
 def pack(params: NLCParams, ctx: object = None) -> np.ndarray:
-    """Packed parameter vector: the model values, k_o, then the feed-forward gain."""
-    return np.array([*pack_model(params.model), params.k_o, params.ff], dtype=np.float64)
+    """Packed parameter vector: the model values, k_o, the feed-forward gain, the sign rule."""
+    return np.array(
+        [*pack_model(params.model), params.k_o, params.ff, SIGN_RULES[_rule(params)]],
+        dtype=np.float64,
+    )
 
 
 def initial_state(params: object = None, ctx: object = None) -> np.ndarray:
@@ -126,7 +147,11 @@ def signed_output(cp: np.ndarray, cs: np.ndarray, i_net: float) -> float:
 @njit(cache=True)
 def step(cp: np.ndarray, cs: np.ndarray, y: np.ndarray) -> float:
     """One sample of Eq (22): returns the commanded current [A]; cs[0] holds sgn(i_v) of the
-    previous sample."""
+    previous sample (used by the 'previous' rule; the 'exact' rule takes sgn(v - f_F))."""
     e = cp[M_AB] * y[Y_PB] - cp[M_AT] * y[Y_PT] - y[Y_FD]
-    i_net = linearising_current(cp, y, cp[C_FF] * y[Y_DFD] - cp[C_KO] * e, cs[0])
+    v_cmd = cp[C_FF] * y[Y_DFD] - cp[C_KO] * e
+    sign = cs[0]
+    if cp[C_SIGN] > 0.5:
+        sign = 1.0 if v_cmd - f_F(cp, y[Y_X], y[Y_V], y[Y_PB], y[Y_PT]) >= 0.0 else -1.0
+    i_net = linearising_current(cp, y, v_cmd, sign)
     return signed_output(cp, cs, i_net)

@@ -8,7 +8,7 @@ State vector (SI):
     x_p [m], v_p [m/s], p_b [Pa], p_t [Pa], x_v [A, current-equivalent], dx_v/dt [A/s],
     p_Sv [Pa] (supply at the valve), q_S [m^3/s] (supply hose flow), p_Rv [Pa], q_R [m^3/s],
     z [-] (Dahl hysteresis state), Q_b [m^3], Q_t [m^3] (accumulated net flow into each
-    chamber, for the volume balance).
+    chamber, for the volume balance), z_f [m] (LuGre bristle deflection of the seal friction).
 """
 
 from __future__ import annotations
@@ -18,13 +18,14 @@ import math
 import numpy as np
 from numba import njit
 
-from ehbench.rig.params import RigParams
+from ehbench.rig.params import FRICTION_MODELS, RigParams
 
 # --- state indices -------------------------------------------------------------------------
-X_XP, X_VP, X_PB, X_PT, X_XV, X_DXV, X_PSV, X_QS, X_PRV, X_QR, X_Z, X_QB, X_QT = range(13)
-N_STATE = 13
+X_XP, X_VP, X_PB, X_PT, X_XV, X_DXV, X_PSV, X_QS, X_PRV, X_QR, X_Z, X_QB, X_QT, X_ZF = range(14)
+N_STATE = 14
 STATE_NAMES = (
     "x_p", "v_p", "p_b", "p_t", "x_v", "dx_v", "p_Sv", "q_S", "p_Rv", "q_R", "z", "Q_b", "Q_t",
+    "z_f",
 )  # fmt: skip
 
 # --- parameter indices (the order of PARAM_FIELDS) -----------------------------------------
@@ -37,7 +38,7 @@ PARAM_FIELDS = (
     "specimen.K_s", "specimen.c_s", "specimen.x_s0", "specimen.F_hyst", "specimen.x_hyst",
     "friction.F_c", "friction.F_s", "friction.v_s", "friction.v_eps", "friction.c_v",
     "supply.p_S", "supply.p_R", "supply.lines", "supply.L_hose", "supply.R_hose",
-    "supply.C_hose",
+    "supply.C_hose", "friction.model", "friction.sigma0", "friction.sigma1",
 )  # fmt: skip
 (
     P_AB, P_AT, P_VB, P_VT, P_STROKE, P_M, P_BETA, P_CL, P_CLE, P_G,
@@ -45,14 +46,18 @@ PARAM_FIELDS = (
     P_FN, P_ZETA,
     P_KS, P_CS, P_XS0, P_FH, P_XH,
     P_FC, P_FS, P_VS, P_VEPS, P_CVISC,
-    P_PS, P_PR, P_LINES, P_LH, P_RH, P_CH,
+    P_PS, P_PR, P_LINES, P_LH, P_RH, P_CH, P_FMODEL, P_SIG0, P_SIG1,
 ) = range(len(PARAM_FIELDS))  # fmt: skip
 N_PARAM = len(PARAM_FIELDS)
 
 
 def _get(obj: object, dotted: str) -> float:
+    if dotted == "specimen.F_hyst":  # the force its loss factor eta implies, if eta is given
+        return float(obj.specimen.F_hyst_eff)  # type: ignore[attr-defined]
     for part in dotted.split("."):
         obj = getattr(obj, part)
+    if dotted == "friction.model":
+        return FRICTION_MODELS[obj]  # type: ignore[index]
     return float(obj)  # type: ignore[arg-type]
 
 
@@ -93,17 +98,40 @@ def valve_flows(xv: float, pb: float, pt: float, ps: float, pr: float, p: np.nda
 
 
 @njit(cache=True, inline="always")
-def friction_force(v: float, p: np.ndarray) -> float:
-    """Viscous + smoothed Coulomb + Stribeck friction [N] opposing the velocity v [m/s]."""
+def stribeck_level(v: float, p: np.ndarray) -> float:
+    """g(v) = F_c + (F_s - F_c) exp(-(v/v_s)^2) [N], the sliding friction level."""
     fc, fs = p[P_FC], p[P_FS]
-    level = fc if fs == fc else fc + (fs - fc) * math.exp(-((v / p[P_VS]) ** 2))
-    return p[P_CVISC] * v + level * math.tanh(v / p[P_VEPS])
+    return fc if fs == fc else fc + (fs - fc) * math.exp(-((v / p[P_VS]) ** 2))
+
+
+@njit(cache=True, inline="always")
+def lugre_rate(v: float, zf: float, p: np.ndarray) -> float:
+    """LuGre bristle rate dz_f/dt = v - sigma0 |v| z_f / g(v) [m/s] (0 without friction)."""
+    g = stribeck_level(v, p)
+    return v - p[P_SIG0] * abs(v) * zf / g if g > 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
+def friction_force(v: float, zf: float, p: np.ndarray) -> float:
+    """Seal friction [N] opposing the velocity v [m/s]. LuGre (P_FMODEL = 1):
+    sigma0 z_f + sigma1 dz_f/dt + sigma2 v with sigma2 = c_v; tanh (0): viscous + smoothed
+    Coulomb/Stribeck level, c_v v + g(v) tanh(v / v_eps)."""
+    if p[P_FMODEL] > 0.5:
+        return p[P_SIG0] * zf + p[P_SIG1] * lugre_rate(v, zf, p) + p[P_CVISC] * v
+    return p[P_CVISC] * v + stribeck_level(v, p) * math.tanh(v / p[P_VEPS])
 
 
 @njit(cache=True, inline="always")
 def specimen_force(xp: float, vp: float, z: float, p: np.ndarray) -> float:
     """Specimen reaction F_L [N] (compression positive against the piston)."""
     return p[P_KS] * (xp - p[P_XS0]) + p[P_CS] * vp + p[P_FH] * z
+
+
+@njit(cache=True, inline="always")
+def dahl_rate(v: float, z: float, p: np.ndarray) -> float:
+    """Dahl hysteresis of the specimen: dz/dt = (v - |v| z) / x_hyst, i.e. dz/dx =
+    (1 - z sgn v) / x_hyst (rate independent); 0 when the element is off."""
+    return (v - abs(v) * z) / p[P_XH] if p[P_FH] > 0.0 else 0.0
 
 
 @njit(cache=True, inline="always")
@@ -146,12 +174,15 @@ def rhs(x: np.ndarray, i_in: float, p: np.ndarray, dx: np.ndarray) -> None:
     dx[X_QB] = qnb
     dx[X_QT] = qnt
     z = x[X_Z]
-    f_net = p[P_AB] * pb - p[P_AT] * pt - specimen_force(xp, vp, z, p) - friction_force(vp, p)
+    zf = x[X_ZF]
+    f_fr = friction_force(vp, zf, p)
+    f_net = p[P_AB] * pb - p[P_AT] * pt - specimen_force(xp, vp, z, p) - f_fr
     dx[X_XP] = vp  # Eq (8)
     dx[X_VP] = f_net / p[P_M] - p[P_G]  # Eq (9)
     # Dahl: dz/dx = (1 - z sgn v)/x_hyst; the exact |v| keeps |z| <= 1 (a tanh(v/v_eps)
     # sign would let z settle at 1/tanh(v/v_eps) > 1 in slow motion)
-    dx[X_Z] = (vp - abs(vp) * z) / p[P_XH] if p[P_FH] > 0.0 else 0.0
+    dx[X_Z] = dahl_rate(vp, z, p)
+    dx[X_ZF] = lugre_rate(vp, zf, p) if p[P_FMODEL] > 0.5 else 0.0
     if lines:
         # the hose-end volume cannot be pulled below zero pressure: the oil cavitates there
         # (vapour pressure ~0) instead of going into tension
@@ -166,35 +197,65 @@ def rhs(x: np.ndarray, i_in: float, p: np.ndarray, dx: np.ndarray) -> None:
         dx[X_QR] = 0.0
 
 
+#: largest h * sigma0 |v| / g(v) of one RK4 step on the LuGre bristle (the real-axis
+#: stability bound of RK4 is 2.79); a substep above it is split (see rk4_interval)
+BRISTLE_STEP_LIMIT = 1.0
+
+
+@njit(cache=True, inline="always")
+def bristle_rate_bound(x: np.ndarray, p: np.ndarray) -> float:
+    """The LuGre bristle eigenvalue sigma0 |v| / g(v) [1/s] at the state x (0 when off)."""
+    if p[P_FMODEL] < 0.5:
+        return 0.0
+    g = stribeck_level(x[X_VP], p)
+    return p[P_SIG0] * abs(x[X_VP]) / g if g > 0.0 else 0.0
+
+
+@njit(cache=True)
+def rk4_step(x: np.ndarray, i_in: float, p: np.ndarray, h: float, work: np.ndarray) -> None:
+    """One classical RK4 step of length h, in place."""
+    k1, k2, k3, k4, xt = work[0], work[1], work[2], work[3], work[4]
+    m = x.shape[0]
+    rhs(x, i_in, p, k1)
+    for j in range(m):
+        xt[j] = x[j] + 0.5 * h * k1[j]
+    rhs(xt, i_in, p, k2)
+    for j in range(m):
+        xt[j] = x[j] + 0.5 * h * k2[j]
+    rhs(xt, i_in, p, k3)
+    for j in range(m):
+        xt[j] = x[j] + h * k3[j]
+    rhs(xt, i_in, p, k4)
+    for j in range(m):
+        x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+
+
 @njit(cache=True)
 def rk4_interval(
     x: np.ndarray, i_in: float, p: np.ndarray, dt: float, n: int, work: np.ndarray
 ) -> None:
     """Advance x in place over dt with n fixed RK4 steps, the current held (ZOH).
 
-    ``work`` is caller-owned scratch of shape (5, len(x)), so the hot loop allocates nothing.
+    The LuGre bristle is stiff in fast sliding (eigenvalue sigma0 |v| / g(v)): a step whose
+    h times that bound exceeds BRISTLE_STEP_LIMIT is split into equal RK4 steps below it,
+    so the explicit scheme stays stable and accurate; below the limit (every step of the
+    nominal runs) the n steps are plain RK4. ``work`` is caller-owned scratch of shape
+    (5, len(x)), so the hot loop allocates nothing.
     """
     h = dt / n
-    k1, k2, k3, k4, xt = work[0], work[1], work[2], work[3], work[4]
-    m = x.shape[0]
     for _ in range(n):
-        rhs(x, i_in, p, k1)
-        for j in range(m):
-            xt[j] = x[j] + 0.5 * h * k1[j]
-        rhs(xt, i_in, p, k2)
-        for j in range(m):
-            xt[j] = x[j] + 0.5 * h * k2[j]
-        rhs(xt, i_in, p, k3)
-        for j in range(m):
-            xt[j] = x[j] + h * k3[j]
-        rhs(xt, i_in, p, k4)
-        for j in range(m):
-            x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        split = int(math.ceil(h * bristle_rate_bound(x, p) / BRISTLE_STEP_LIMIT))
+        if split <= 1:
+            rk4_step(x, i_in, p, h, work)
+        else:
+            hs = h / split
+            for _ in range(split):
+                rk4_step(x, i_in, p, hs, work)
 
 
 def equilibrium_state(rig: RigParams, F0: float) -> np.ndarray:
     """A static state with pressure force F0 [N]: spool centred, Eqs (28)-(29) pressures,
-    piston where specimen and gravity balance F0 (friction zero at rest)."""
+    piston where specimen and gravity balance F0 (friction zero at rest: bristles relaxed)."""
     a, s = rig.actuator, rig.supply
     x = np.zeros(N_STATE)
     spring_k = rig.specimen.K_s

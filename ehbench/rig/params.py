@@ -12,6 +12,7 @@ lengths ``u_i`` are given in [A] of equivalent current.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from ehbench.core.fields import check_bounds, fld
@@ -212,7 +213,8 @@ class Valve:
 
 @dataclass(frozen=True)
 class Specimen:
-    """Specimen reaction F_L on the piston: spring-damper plus optional Dahl hysteresis."""
+    """Specimen reaction F_L on the piston: spring-damper plus optional Dahl hysteresis (rate
+    independent; set by its loss factor ``eta`` or its force ``F_hyst``)."""
 
     K_s: float = fld(5.0e6, "N/m", "specimen stiffness", lo=0.0, plausible=(1e5, 1e9), shown="MN/m")
     c_s: float = fld(
@@ -242,15 +244,55 @@ class Specimen:
         plausible=(1e-7, 1e-2),
         shown="mm",
     )
+    eta: float = fld(
+        0.0,
+        "",
+        "loss factor of the Dahl hysteresis at a sine of amplitude 2 x_hyst (0: off); sets "
+        "F_hyst = pi eta K_s x_hyst / (2 - tanh 2)",
+        lo=0.0,
+        plausible=(0.0, 0.3),
+    )
 
     def __post_init__(self) -> None:
         check_bounds(self)
+        if self.eta > 0.0 and self.F_hyst > 0.0:
+            raise ValueError(
+                f"eta: {self.eta!r} and F_hyst: {self.F_hyst!r} both set; "
+                "give one (eta derives F_hyst)"
+            )
+
+    @property
+    def F_hyst_eff(self) -> float:
+        """The Dahl force amplitude [N] the kernel uses: F_hyst, or the one eta implies."""
+        return self.F_hyst if self.eta <= 0.0 else hyst_force(self.eta, self.K_s, self.x_hyst)
+
+
+#: amplitude (in units of x_hyst) at which Specimen.eta is the loss factor
+ETA_AMPLITUDE = 2.0
+
+
+def dahl_loop_area(F_h: float, x_h: float, X: float) -> float:
+    """Area [J] of the steady loop of a Dahl element (dz/dx = (1 - z sgn v) / x_h, force
+    F_h z) under a displacement sine of amplitude X: 4 F_h (X - x_h tanh(X / x_h))."""
+    return 4.0 * F_h * (X - x_h * math.tanh(X / x_h))
+
+
+def hyst_force(eta: float, K_s: float, x_h: float) -> float:
+    """F_h such that the Dahl loop at X = 2 x_h has the area pi eta K_s X^2 of loss factor eta."""
+    X = ETA_AMPLITUDE * x_h
+    return math.pi * eta * K_s * X * X / dahl_loop_area(1.0, x_h, X)
+
+
+#: friction.model values and their kernel codes
+FRICTION_MODELS = {"tanh": 0.0, "lugre": 1.0}
 
 
 @dataclass(frozen=True)
 class Friction:
-    """Piston friction: viscous + smoothed Coulomb, optional Stribeck bump."""
+    """Piston seal friction: LuGre (presliding bristles + Stribeck curve, the default) or
+    viscous + tanh-smoothed Coulomb with an optional Stribeck bump (``model: tanh``)."""
 
+    model: str = fld("lugre", "", "friction model: 'lugre' (presliding) or 'tanh' (smoothed)")
     F_c: float = fld(30.0, "N", "Coulomb friction", lo=0.0, plausible=(0.0, 2e3), shown="N")
     F_s: float = fld(
         30.0,
@@ -266,17 +308,41 @@ class Friction:
     v_eps: float = fld(
         1e-3,
         "m/s",
-        "Coulomb smoothing velocity (tanh)",
+        "Coulomb smoothing velocity (tanh model only)",
         lo=0.0,
         lo_open=True,
         plausible=(1e-6, 0.1),
         shown="mm/s",
     )
     c_v: float = fld(
-        300.0, "N*s/m", "viscous friction coefficient", lo=0.0, plausible=(0.0, 1e6), shown="N*s/m"
+        300.0,
+        "N*s/m",
+        "viscous friction coefficient (LuGre sigma2)",
+        lo=0.0,
+        plausible=(0.0, 1e6),
+        shown="N*s/m",
+    )
+    sigma0: float = fld(
+        1e6,
+        "N/m",
+        "LuGre bristle stiffness (presliding stiffness)",
+        lo=0.0,
+        lo_open=True,
+        plausible=(1e4, 1e8),
+        shown="MN/m",
+    )
+    sigma1: float = fld(
+        3162.0,
+        "N*s/m",
+        "LuGre bristle damping",
+        lo=0.0,
+        plausible=(0.0, 1e5),
+        shown="N*s/m",
     )
 
     def __post_init__(self) -> None:
+        if self.model not in FRICTION_MODELS:
+            raise ValueError(f"model: {self.model!r} is not one of {tuple(FRICTION_MODELS)}")
         check_bounds(self)
 
 

@@ -225,6 +225,8 @@ def _state_scale(case: Case) -> np.ndarray:
     s[m.X_DXV] = v.i_rated * v.f_n
     s[m.X_QS] = s[m.X_QR] = v.Cv1 * v.i_rated * np.sqrt(case.rig.supply.p_S)
     s[m.X_QB] = s[m.X_QT] = a.A_b * a.stroke
+    f = case.rig.friction
+    s[m.X_ZF] = max(f.F_c, f.F_s, 1e-3) / f.sigma0  # the bristle deflection in sliding
     return s
 
 
