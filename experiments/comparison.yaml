@@ -19,40 +19,40 @@
 #   <= 2); delay margin >= 1 sample (sim.delay 1 at the nominal gains: the same).
 #
 # PID record (ehbench tune experiments/comparison.yaml --controller pid --out
-#   results/tune/comparison_pid.yaml; 2026-12-12; rig preset `paper`, rig digest
-#   6da9e2be8da820ca = ehbench.tune.provenance, K_s 5 MN/m, V 40 cm^3, spool 100 Hz/0.6,
-#   hose model on):
-#   controller: {kind: pid, Kp: 2.259014077539678e-06, Ki: 0.0007719639010815244,
-#                Kd: 2.4084234590634847e-09, tau_d: 0.001}
-#   Ti = Kp/Ki = 2.926 ms, Td = Kd/Kp = 1.066 ms, gain 0.500 Kp0 (Kp0 = 750 1/s / g_F)
-#   objective: ITAE 0.6180 N s^2 (best grid shape 0.6416)
-#   criteria: steady-state error 7.8e-5 of the step, oscillation_count 0, status ok;
-#     gains x 2: ok, oscillation_count 2; one extra sample of delay: ok, oscillation_count 2;
-#     feasible; measured gain margin in [2.000, 2.005)
+#   results/tune/comparison_pid.yaml; 2026-12-15; rig preset `paper`, rig digest
+#   3383d4f29adc91ed = ehbench.tune.provenance, issue-14 physics: pad K_s 9.39 MN/m with
+#   loss factor 0.1, LuGre seal friction, V 40 cm^3, spool 100 Hz/0.6, hose model on):
+#   controller: {kind: pid, Kp: 2.359051351035701e-06, Ki: 0.001273372521440462,
+#                Kd: 1.1024941760205741e-08, tau_d: 0.001}
+#   Ti = Kp/Ki = 1.853 ms, Td = Kd/Kp = 4.673 ms, gain 0.522 Kp0 (Kp0 = 750 1/s / g_F)
+#   objective: ITAE 0.2165 N s^2 (best grid shape 0.3186)
+#   criteria: steady-state error 8.7e-5 of the step, oscillation_count 0, status ok;
+#     gains x 2: ok, oscillation_count 0; one extra sample of delay: ok, oscillation_count 0;
+#     feasible; measured gain margin in [2.005, 2.011)
 #   search: each shape (Ti, Td) at the largest gain meeting both margins (scan down from
 #     2 Kp0 by sqrt 2, 6 log bisections: 0.55 % resolution); grid log10 Ti -3.5:0.5:-1.5,
 #     log10 Td -4:0.5:-2 [s]; then Nelder-Mead (bounded to the grid box, xatol 0.01 decade,
-#     fatol 0.005, maxfev 80), converged; 57 shapes, 1193 simulations; no random numbers
+#     fatol 0.005, maxfev 80), converged; 84 shapes, 1531 simulations; no random numbers
 #   To give the gains explicitly:
-#     --set controller.kind=pid --set controller.Kp=2.259014077539678e-06
-#     --set controller.Ki=0.0007719639010815244 --set controller.Kd=2.4084234590634847e-09
+#     --set controller.kind=pid --set controller.Kp=2.359051351035701e-06
+#     --set controller.Ki=0.001273372521440462 --set controller.Kd=1.1024941760205741e-08
 #
 # LSFI record (ehbench tune experiments/comparison.yaml --controller lsfi --out
-#   results/tune/comparison_lsfi.yaml; 2026-12-12; same rig):
-#   controller: {kind: lsfi, design: poles, wn: [133.09412642613887, 1222.0369950153267],
-#                zeta: [0.7, 0.059492718210623456]}
+#   results/tune/comparison_lsfi.yaml; 2026-12-15; same rig; the design model's K_s is the
+#   preset pad's 9.39 MN/m, ehbench.control.model.PlantModel):
+#   controller: {kind: lsfi, design: poles, wn: [142.03011940212164, 1389.8556026039844],
+#                zeta: [0.7, 0.051049642322431074]}
 #   pole family: dominant (force/integral) pair (omega, 0.7); hydraulic pair left at its
-#     open-loop eigenvalues on the model at the step's mean force 1.5 kN (1222.04 rad/s,
-#     damping 0.0595); sum-pressure mode kept (-1.91 rad/s)
-#   omega = 133.09 rad/s, the fastest meeting the criteria: grid 20 rad/s x 2^(k/4) up to the
-#     hydraulic frequency, 6 log bisections (0.27 % resolution); feasible from 23.8 to
-#     133.1 rad/s (20 rad/s fails the steady-state error, 2.3e-3; above 133.1 the gain
-#     margin fails first), 165 simulations
-#   criteria: steady-state error 4.5e-5, oscillation_count 0; gains x 2: ok, oscillation_count
-#     1; one extra sample of delay: ok, 0; measured gain margin in [2.005, 2.011); ITAE 4.84
+#     open-loop eigenvalues on the model at the step's mean force 1.5 kN (1389.86 rad/s,
+#     damping 0.0510); sum-pressure mode kept
+#   omega = 142.03 rad/s, the fastest meeting the criteria: grid 20 rad/s x 2^(k/4) up to the
+#     hydraulic frequency, 6 log bisections (0.27 % resolution); feasible from 20.0 to
+#     142.0 rad/s (above it the gain margin fails first: 1.96 at 142.4 rad/s), 136 simulations
+#   criteria: steady-state error 4.8e-5, oscillation_count 0; gains x 2: ok, oscillation_count
+#     0; one extra sample of delay: ok, 0; measured gain margin in [2.005, 2.011); ITAE 4.16
 #   To give the poles explicitly:
-#     --set controller.kind=lsfi --set "controller.wn=[133.09412642613887, 1222.0369950153267]"
-#     --set "controller.zeta=[0.7, 0.059492718210623456]"
+#     --set controller.kind=lsfi --set "controller.wn=[142.03011940212164, 1389.8556026039844]"
+#     --set "controller.zeta=[0.7, 0.051049642322431074]"
 name: comparison
 description: NLC vs well-tuned PID vs LSFI on the nominal pulse reference (Fig 4)
 rig:

@@ -80,10 +80,10 @@ class LSFIParams:
     """LSFI controller: pole placement (two (wn, zeta) pairs) or LQR on the linearised model."""
 
     design: str = fld("poles", "", "'poles' (place_poles) or 'lqr' (continuous ARE)")
-    wn: tuple[float, ...] = fld((133.09412642613887, 1222.0369950153267), "rad/s", "natural "
+    wn: tuple[float, ...] = fld((142.03011940212164, 1389.8556026039844), "rad/s", "natural "
                                 "frequencies of the two pole pairs: (force/integral pair, "
                                 "hydraulic pair)", plausible=(1.0, 1e4), shown="rad/s")  # fmt: skip
-    zeta: tuple[float, ...] = fld((0.7, 0.059492718210623456), "", "damping ratios of the "
+    zeta: tuple[float, ...] = fld((0.7, 0.051049642322431074), "", "damping ratios of the "
                                   "two pole pairs")  # fmt: skip
     q_diag: tuple[float, ...] = fld((0.0, 0.0, 0.0, 0.0, 1.0), "", "LQR state weights (SI: "
                                     "1/m^2, s^2/m^2, 1/Pa^2, 1/Pa^2, 1/(N s)^2)")  # fmt: skip

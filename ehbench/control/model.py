@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 from ehbench.core.fields import check_bounds, fld
 from ehbench.rig.params import CV_UNIT
+from ehbench.rig.presets import PAPER_PAD
 
 
 @dataclass(frozen=True)
@@ -106,7 +107,12 @@ class PlantModel:
         shown="kg",
     )
     K_s: float = fld(
-        5.0e6, "N/m", "specimen stiffness (LSFI design)", lo=0.0, plausible=(1e5, 1e9), shown="MN/m"
+        PAPER_PAD.K_s,
+        "N/m",
+        "specimen stiffness (LSFI design): the paper preset's pad",
+        lo=0.0,
+        plausible=(1e5, 1e9),
+        shown="MN/m",
     )
     c_s: float = fld(
         1000.0,

@@ -45,7 +45,7 @@ class PIDParams:
     """PID on the pressure-force error with filtered derivative and clamping anti-windup."""
 
     Kp: float = fld(
-        2.259014077539678e-06,
+        2.359051351035701e-06,
         "A/N",
         "proportional gain",
         lo=0.0,
@@ -53,7 +53,7 @@ class PIDParams:
         shown="mA/kN",
     )
     Ki: float = fld(
-        0.0007719639010815244,
+        0.001273372521440462,
         "A/(N*s)",
         "integral gain",
         lo=0.0,
@@ -61,7 +61,7 @@ class PIDParams:
         shown="mA/(kN*s)",
     )
     Kd: float = fld(
-        2.4084234590634847e-09,
+        1.1024941760205741e-08,
         "A*s/N",
         "derivative gain",
         lo=0.0,
