@@ -2,7 +2,7 @@
 # (make calibration regenerates it, runs the study and renders reports/calibration/).
 #
 # The calibration of the paper preset as a study (docs/calibration.md): the base case
-# and the claim groups of robustness.yaml, repeated for 16 claim sets: the
+# and the claim groups of robustness.yaml, repeated for 19 claim sets: the
 # calibrated preset (@nominal) and one rig parameter at a time moved to the other
 # values tried, inside the ranges of docs/rig-notes.md. A group named
 # <group>@<variant> is claim group <group> of claim set @<variant>; the report judges
@@ -71,8 +71,39 @@ groups:
   integrator_check@nominal:
     vary: &integrator_check
       sim.integrator: ["rk4", "reference"]
-  # --- @Ks_1MN: specimen stiffness K_s = 1 MN/m (preset: 5 MN/m)
-  #     RIG-NOTES: specimen stiffness 0.3 to 5 MN/m
+  # --- @Ks_0.5MN: specimen stiffness K_s = 0.5 MN/m (preset: 9388032.0 N/m)
+  #     RIG-NOTES: specimen stiffness 0.5 to 30 MN/m (bonded neoprene pad, from its shape factor)
+  comparison@Ks_0.5MN:
+    mode: zip
+    set: &Ks_0_5MN
+      rig.specimen.K_s: "0.5 MN/m"
+    vary: *comparison
+  pid_ki@Ks_0.5MN:
+    set:
+      rig.specimen.K_s: "0.5 MN/m"
+      controller.kind: "pid"
+    vary: *pid_ki
+  ko@Ks_0.5MN:
+    set: *Ks_0_5MN
+    vary: *ko
+  beta_e@Ks_0.5MN:
+    set: *Ks_0_5MN
+    vary: *beta_e
+  cv@Ks_0.5MN:
+    set: *Ks_0_5MN
+    vary: *cv
+  cl@Ks_0.5MN:
+    set: *Ks_0_5MN
+    vary: *cl
+  ports@Ks_0.5MN:
+    mode: zip
+    set: *Ks_0_5MN
+    vary: *ports
+  integrator_check@Ks_0.5MN:
+    set: *Ks_0_5MN
+    vary: *integrator_check
+  # --- @Ks_1MN: specimen stiffness K_s = 1 MN/m (preset: 9388032.0 N/m)
+  #     RIG-NOTES: specimen stiffness 0.5 to 30 MN/m (bonded neoprene pad, from its shape factor)
   comparison@Ks_1MN:
     mode: zip
     set: &Ks_1MN
@@ -102,8 +133,8 @@ groups:
   integrator_check@Ks_1MN:
     set: *Ks_1MN
     vary: *integrator_check
-  # --- @Ks_3MN: specimen stiffness K_s = 3 MN/m (preset: 5 MN/m)
-  #     RIG-NOTES: specimen stiffness 0.3 to 5 MN/m
+  # --- @Ks_3MN: specimen stiffness K_s = 3 MN/m (preset: 9388032.0 N/m)
+  #     RIG-NOTES: specimen stiffness 0.5 to 30 MN/m (bonded neoprene pad, from its shape factor)
   comparison@Ks_3MN:
     mode: zip
     set: &Ks_3MN
@@ -132,6 +163,68 @@ groups:
     vary: *ports
   integrator_check@Ks_3MN:
     set: *Ks_3MN
+    vary: *integrator_check
+  # --- @Ks_5MN: specimen stiffness K_s = 5 MN/m (preset: 9388032.0 N/m)
+  #     RIG-NOTES: specimen stiffness 0.5 to 30 MN/m (bonded neoprene pad, from its shape factor)
+  comparison@Ks_5MN:
+    mode: zip
+    set: &Ks_5MN
+      rig.specimen.K_s: "5 MN/m"
+    vary: *comparison
+  pid_ki@Ks_5MN:
+    set:
+      rig.specimen.K_s: "5 MN/m"
+      controller.kind: "pid"
+    vary: *pid_ki
+  ko@Ks_5MN:
+    set: *Ks_5MN
+    vary: *ko
+  beta_e@Ks_5MN:
+    set: *Ks_5MN
+    vary: *beta_e
+  cv@Ks_5MN:
+    set: *Ks_5MN
+    vary: *cv
+  cl@Ks_5MN:
+    set: *Ks_5MN
+    vary: *cl
+  ports@Ks_5MN:
+    mode: zip
+    set: *Ks_5MN
+    vary: *ports
+  integrator_check@Ks_5MN:
+    set: *Ks_5MN
+    vary: *integrator_check
+  # --- @Ks_30MN: specimen stiffness K_s = 30 MN/m (preset: 9388032.0 N/m)
+  #     RIG-NOTES: specimen stiffness 0.5 to 30 MN/m (bonded neoprene pad, from its shape factor)
+  comparison@Ks_30MN:
+    mode: zip
+    set: &Ks_30MN
+      rig.specimen.K_s: "30 MN/m"
+    vary: *comparison
+  pid_ki@Ks_30MN:
+    set:
+      rig.specimen.K_s: "30 MN/m"
+      controller.kind: "pid"
+    vary: *pid_ki
+  ko@Ks_30MN:
+    set: *Ks_30MN
+    vary: *ko
+  beta_e@Ks_30MN:
+    set: *Ks_30MN
+    vary: *beta_e
+  cv@Ks_30MN:
+    set: *Ks_30MN
+    vary: *cv
+  cl@Ks_30MN:
+    set: *Ks_30MN
+    vary: *cl
+  ports@Ks_30MN:
+    mode: zip
+    set: *Ks_30MN
+    vary: *ports
+  integrator_check@Ks_30MN:
+    set: *Ks_30MN
     vary: *integrator_check
   # --- @spool_80Hz: spool natural frequency f_n = 80 Hz (preset: 100 Hz)
   #     RIG-NOTES: spool dynamics 80 to 160 Hz

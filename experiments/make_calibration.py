@@ -11,7 +11,7 @@ parameter is not repeated: the ``@nominal`` set is the calibrated preset.
 
 Only the rig's truth changes: the controllers keep their beliefs (the NLC's Table A.1
 model with V_b = V_t = 40 cm^3; the PID and LSFI gains of their tuning procedures, tuned on
-the nominal preset, and the LSFI's design model with K_s = 5 MN/m, m_p = 10 kg). Retuning
+the nominal preset, and the LSFI's design model with the preset pad's K_s, m_p = 10 kg). Retuning
 per variant is out of scope.
 
 Deterministic: the same repository gives the same file. Usage (``make calibration`` runs
@@ -35,7 +35,7 @@ from typing import Any
 import yaml
 
 from ehbench.core.units import to_si
-from ehbench.rig.presets import paper
+from ehbench.rig.presets import PAPER_PAD, paper
 from ehbench.sim.case import SimSettings
 
 HERE = Path(__file__).resolve().parent
@@ -81,11 +81,18 @@ AXES: tuple[Axis, ...] = (
     Axis(
         "specimen stiffness K_s",
         ("rig.specimen.K_s",),
-        (("Ks_1MN", "1 MN/m"), ("Ks_3MN", "3 MN/m"), ("Ks_5MN", "5 MN/m")),
-        0.3e6,
-        5e6,
+        (
+            ("Ks_0.5MN", "0.5 MN/m"),
+            ("Ks_1MN", "1 MN/m"),
+            ("Ks_3MN", "3 MN/m"),
+            ("Ks_5MN", "5 MN/m"),
+            ("Ks_pad", f"{PAPER_PAD.K_s!r} N/m"),
+            ("Ks_30MN", "30 MN/m"),
+        ),
+        0.5e6,
+        30e6,
         "N/m",
-        "specimen stiffness 0.3 to 5 MN/m",
+        "specimen stiffness 0.5 to 30 MN/m (bonded neoprene pad, from its shape factor)",
     ),
     Axis(
         "spool natural frequency f_n",

@@ -62,8 +62,8 @@ def test_every_group_is_a_claim_group_of_a_variant_set(gen, cases):
     assert list(sets) == [f"@{n}" for n in names]
     assert names[0] == "nominal" and names.count("nominal") == 1
     assert all(groups == set(gen.GROUPS) for groups in sets.values())
-    # one value per parameter other than the preset's: 8 axes, 15 variants, 1 nominal
-    assert len(names) == 1 + sum(len(ax.values) - 1 for ax in gen.AXES) == 16
+    # one value per parameter other than the preset's: 8 axes, 18 variants, 1 nominal
+    assert len(names) == 1 + sum(len(ax.values) - 1 for ax in gen.AXES) == 19
 
 
 def test_nominal_set_is_the_robustness_study(gen, cases):
@@ -110,12 +110,14 @@ def test_a_variant_changes_only_its_own_keys(gen, cases):
 
 
 def test_variants_stay_in_range_and_centred_on_the_preset(gen):
-    ax = gen.AXES[0]  # K_s in 0.3 to 5 MN/m
+    ax = gen.AXES[0]  # K_s in 0.5 to 30 MN/m
     with pytest.raises(ValueError, match="outside"):
-        gen.variants([dataclasses.replace(ax, values=(*ax.values, ("Ks_6MN", "6 MN/m")))])
+        gen.variants([dataclasses.replace(ax, values=(*ax.values, ("Ks_40MN", "40 MN/m")))])
     with pytest.raises(ValueError, match="no value tried is the preset's"):
         gen.variants([dataclasses.replace(ax, values=ax.values[:2])])
-    assert [v.name for v in gen.variants([ax])] == ["nominal", "Ks_1MN", "Ks_3MN"]
+    assert [v.name for v in gen.variants([ax])] == [
+        "nominal", "Ks_0.5MN", "Ks_1MN", "Ks_3MN", "Ks_5MN", "Ks_30MN"
+    ]  # fmt: skip
 
 
 def _axis_ids() -> list[str]:
