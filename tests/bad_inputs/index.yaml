@@ -486,3 +486,15 @@
   - good.h5.sum
   message: '{file}: runs: missing'
   exit: 2
+- file: friction_model.yaml
+  args:
+  - validate
+  - '{file}'
+  message: 'rig.friction.model: ''coulomb'' is not one of (''tanh'', ''lugre'') (line 2)'
+  exit: 2
+- file: sign_rule.yaml
+  args:
+  - validate
+  - '{file}'
+  message: 'controller.sign_rule: ''next'' is not one of (''previous'', ''exact'') (line 3)'
+  exit: 2
