@@ -39,9 +39,10 @@ def test_json_has_status_and_every_metric(nominal_run):
     for key in ISSUE_KEYS + tuple(k + "_down" for k in ISSUE_KEYS):
         assert isinstance(metrics[key], float) and math.isfinite(metrics[key]), key
         assert metrics[key] == pytest.approx(expected[key], rel=1e-12, abs=1e-12), key
-    # plausible values of the nominal run: a 3 kN step, ~1 mm travel, a few mA
+    # plausible values of the nominal run: a 3 kN step, F / K_s = 0.32 mm of travel on the
+    # 9.39 MN/m pad, a few mA
     assert 0.02 < metrics["rise_time_s"] < 0.06
-    assert 0.5 < metrics["max_travel_mm"] < 1.5
+    assert 0.2 < metrics["max_travel_mm"] < 1.5
     assert 0.5 < metrics["peak_current_mA"] < 50
 
 
