@@ -7,6 +7,12 @@ description: Position chirps on the paper rig, least squares per chamber, Table 
 
 rig:                    # the truth the experiments run on (same schema as any spec's rig)
   preset: paper         # Table A.1: beta_e 850 MPa, Cv 2.80/2.73/2.77/2.70, C_L 0.5
+  # The specimen and friction of the preset before issue 14, on which the chirps, their
+  # accuracy and docs/identification.md were worked out: a 1 mm chirp on the issue-14 pad
+  # (9.39 MN/m) would need 9.4 kN, near the actuator's rating. Moving the identification
+  # onto the new pad (smaller chirps) is left to its own issue.
+  specimen: {K_s: 5 MN/m, c_s: 1000 N*s/m, eta: 0}
+  friction: {model: tanh, F_s: 30 N, v_s: 10 mm/s}
   sensors:              # realistic transducers (the paper preset has them off)
     p_noise: 20 kPa     # pressure noise, standard deviation
     p_quant: 530 Pa     # 16 bit over 34.5 MPa (5000 psi) transducers

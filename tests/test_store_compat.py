@@ -105,6 +105,19 @@ def _by_label(records: list[store.RunRecord]) -> dict[tuple[str, str], dict[str,
     return {(r.study, r.label): r.metrics for r in records}
 
 
+#: The rig physics the old file was run with, selected from the spec: issue 14 made LuGre
+#: friction, the 9.39 MN/m pad and its loss factor the preset's default; the former model
+#: is still there and must give the old numbers bit for bit.
+PRE_ISSUE_14_PHYSICS = (
+    "rig.friction.model=tanh",
+    "rig.friction.F_s=30 N",
+    "rig.friction.v_s=10 mm/s",
+    "rig.specimen.K_s=5 MN/m",
+    "rig.specimen.c_s=1000 N*s/m",
+    "rig.specimen.eta=0",
+)
+
+
 def test_todays_code_reproduces_the_old_files_metrics_bitwise(tmp_path):
     """Running the old file's spec again over it: cases whose schema gained fields since get
     new run ids and run again; every metric the old file holds comes back bit for bit."""
@@ -113,7 +126,7 @@ def test_todays_code_reproduces_the_old_files_metrics_bitwise(tmp_path):
 
     out = tmp_path / "smoke.h5"
     shutil.copyfile(OLD, out)
-    spec = load_spec(ROOT / "experiments" / "smoke.yaml")
+    spec = load_spec(ROOT / "experiments" / "smoke.yaml", PRE_ISSUE_14_PHYSICS)
     summary = run_study(spec, out, RunOptions(n_jobs=1))
     assert summary.n_run + summary.n_skipped == 5
     old, new = _by_label(store.read_table(OLD)), _by_label(store.read_table(out))

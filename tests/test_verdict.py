@@ -169,11 +169,12 @@ def test_the_nominal_nlc_is_ok():
     assert traj.ok and verdict == "ok"
 
 
-@pytest.mark.parametrize("label", ["ko_alt: k_o=2000", "beta_e_alt: beta_e=x0.5"])
+@pytest.mark.parametrize("label", ["ko_alt: k_o=2000", "ko: k_o=2000"])
 def test_the_limit_cycling_runs_are_not_ok(label):
-    """ko_alt at k_o = 2000 oscillates at the 50 mA current limit; beta_e_alt x 0.5 shows
-    144 % overshoot on removal. Both complete (status ok): only the verdict tells."""
+    """On the issue-14 preset (LuGre seal, 9.39 MN/m pad) k_o = 2000 limit-cycles on both
+    references, with a peak current of about 16 mA against 1.2-1.5 mA nominal (before it,
+    with tanh friction on 5 MN/m, it hit the 50 mA limit, and beta_e_alt x 0.5 was a limit
+    cycle too; it is ok now, 1.5 mA). Both complete (status ok): only the verdict tells."""
     verdict, traj, case = _real(label)
     assert traj.ok and verdict in ("limit_cycle", "saturated")
-    if label.startswith("ko_alt"):  # it reaches the limit, as reported in the issue
-        assert np.max(np.abs(traj["i"])) >= (1 - V.SAT_TOLERANCE) * case.rig.valve.i_rated
+    assert np.max(np.abs(traj["i"])) >= 0.2 * case.rig.valve.i_rated
