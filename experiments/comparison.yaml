@@ -32,21 +32,21 @@
 #   delay: ok, 0; measured gain margin in [2.217, 2.223); feasible.
 #
 # LSFI record (ehbench tune experiments/comparison.yaml --controller lsfi --out
-#   results/tune/comparison_lsfi.yaml; 2026-12-12; same rig):
-#   controller: {kind: lsfi, design: poles, wn: [133.09412642613887, 1222.0369950153267],
-#                zeta: [0.7, 0.059492718210623456]}
+#   results/tune/comparison_lsfi.yaml; 2026-12-15; same rig; the design model's K_s is the
+#   preset pad's 9.39 MN/m, ehbench.control.model.PlantModel):
+#   controller: {kind: lsfi, design: poles, wn: [142.03011940212164, 1389.8556026039844],
+#                zeta: [0.7, 0.051049642322431074]}
 #   pole family: dominant (force/integral) pair (omega, 0.7); hydraulic pair left at its
-#     open-loop eigenvalues on the model at the step's mean force 1.5 kN (1222.04 rad/s,
-#     damping 0.0595); sum-pressure mode kept (-1.91 rad/s)
-#   omega = 133.09 rad/s, the fastest meeting the criteria: grid 20 rad/s x 2^(k/4) up to the
-#     hydraulic frequency, 6 log bisections (0.27 % resolution); feasible from 23.8 to
-#     133.1 rad/s (20 rad/s fails the steady-state error, 2.3e-3; above 133.1 the gain
-#     margin fails first), 165 simulations
-#   criteria: steady-state error 4.5e-5, oscillation_count 0; gains x 2: ok, oscillation_count
-#     1; one extra sample of delay: ok, 0; measured gain margin in [2.005, 2.011); ITAE 4.84
+#     open-loop eigenvalues on the model at the step's mean force 1.5 kN (1389.86 rad/s,
+#     damping 0.0510); sum-pressure mode kept
+#   omega = 142.03 rad/s, the fastest meeting the criteria: grid 20 rad/s x 2^(k/4) up to the
+#     hydraulic frequency, 6 log bisections (0.27 % resolution); feasible from 20.0 to
+#     142.0 rad/s (above it the gain margin fails first: 1.96 at 142.4 rad/s), 136 simulations
+#   criteria: steady-state error 4.8e-5, oscillation_count 0; gains x 2: ok, oscillation_count
+#     0; one extra sample of delay: ok, 0; measured gain margin in [2.005, 2.011); ITAE 4.16
 #   To give the poles explicitly:
-#     --set controller.kind=lsfi --set "controller.wn=[133.09412642613887, 1222.0369950153267]"
-#     --set "controller.zeta=[0.7, 0.059492718210623456]"
+#     --set controller.kind=lsfi --set "controller.wn=[142.03011940212164, 1389.8556026039844]"
+#     --set "controller.zeta=[0.7, 0.051049642322431074]"
 name: comparison
 description: NLC vs well-tuned PID vs LSFI on the nominal pulse reference (Fig 4)
 rig:

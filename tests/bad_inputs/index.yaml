@@ -498,3 +498,15 @@
   - '{file}'
   message: "groups.a.noise: 'a: k_o=500' has noise-free sensors (rig.sensors.p_noise, x_noise and F_noise are 0): every seed would give the same run (line 8)"
   exit: 2
+- file: friction_model.yaml
+  args:
+  - validate
+  - '{file}'
+  message: 'rig.friction.model: ''coulomb'' is not one of (''tanh'', ''lugre'') (line 2)'
+  exit: 2
+- file: sign_rule.yaml
+  args:
+  - validate
+  - '{file}'
+  message: 'controller.sign_rule: ''next'' is not one of (''previous'', ''exact'') (line 3)'
+  exit: 2
