@@ -2,8 +2,8 @@
 # (make claims-map regenerates it, runs the study and the onset search, and renders
 # reports/claims_map/). docs/claims-map.md explains the map.
 #
-# The claim groups of robustness.yaml, repeated for 27 points of the rig's truth:
-# the preset (@nominal), 18 points one axis at a time (K_s, F_c, f_n, delay, V)
+# The claim groups of robustness.yaml, repeated for 34 points of the rig's truth:
+# the preset (@nominal), 25 points one axis at a time (K_s, F_c, sigma0, sigma1, friction, f_n, delay, V)
 # and 8 points of the grid K_s 4 x F_c 2, inside the ranges of docs/rig-notes.md.
 # The controllers keep their nominal beliefs and tunings (not retuned per point).
 name: claims_map
@@ -157,6 +157,37 @@ groups:
     vary: *ports
   integrator_check@Ks_3MN:
     set: *Ks_3MN
+    vary: *integrator_check
+  # --- @Ks_5MN: axis K_s: specimen stiffness K_s = 5 MN/m
+  #     RIG-NOTES: specimen stiffness 0.5 to 30 MN/m (bonded neoprene pad)
+  comparison@Ks_5MN:
+    mode: zip
+    set: &Ks_5MN
+      rig.specimen.K_s: "5 MN/m"
+    vary: *comparison
+  pid_ki@Ks_5MN:
+    set:
+      rig.specimen.K_s: "5 MN/m"
+      controller.kind: "pid"
+    vary: *pid_ki
+  ko@Ks_5MN:
+    set: *Ks_5MN
+    vary: *ko
+  beta_e@Ks_5MN:
+    set: *Ks_5MN
+    vary: *beta_e
+  cv@Ks_5MN:
+    set: *Ks_5MN
+    vary: *cv
+  cl@Ks_5MN:
+    set: *Ks_5MN
+    vary: *cl
+  ports@Ks_5MN:
+    mode: zip
+    set: *Ks_5MN
+    vary: *ports
+  integrator_check@Ks_5MN:
+    set: *Ks_5MN
     vary: *integrator_check
   # --- @Ks_10MN: axis K_s: specimen stiffness K_s = 10 MN/m
   #     RIG-NOTES: specimen stiffness 0.5 to 30 MN/m (bonded neoprene pad)
@@ -382,6 +413,192 @@ groups:
     vary: *ports
   integrator_check@Fc_100N:
     set: *Fc_100N
+    vary: *integrator_check
+  # --- @sigma0_100000: axis sigma0: LuGre bristle stiffness sigma0 = 100000 N/m
+  #     RIG-NOTES: presliding 300 to 3 um at F_c = 30 N (docs/rig-notes.md)
+  comparison@sigma0_100000:
+    mode: zip
+    set: &sigma0_100000
+      rig.friction.sigma0: "100000 N/m"
+    vary: *comparison
+  pid_ki@sigma0_100000:
+    set:
+      rig.friction.sigma0: "100000 N/m"
+      controller.kind: "pid"
+    vary: *pid_ki
+  ko@sigma0_100000:
+    set: *sigma0_100000
+    vary: *ko
+  beta_e@sigma0_100000:
+    set: *sigma0_100000
+    vary: *beta_e
+  cv@sigma0_100000:
+    set: *sigma0_100000
+    vary: *cv
+  cl@sigma0_100000:
+    set: *sigma0_100000
+    vary: *cl
+  ports@sigma0_100000:
+    mode: zip
+    set: *sigma0_100000
+    vary: *ports
+  integrator_check@sigma0_100000:
+    set: *sigma0_100000
+    vary: *integrator_check
+  # --- @sigma0_1e+07: axis sigma0: LuGre bristle stiffness sigma0 = 1e+07 N/m
+  #     RIG-NOTES: presliding 300 to 3 um at F_c = 30 N (docs/rig-notes.md)
+  comparison@sigma0_1e+07:
+    mode: zip
+    set: &sigma0_1e_07
+      rig.friction.sigma0: "1e+07 N/m"
+    vary: *comparison
+  pid_ki@sigma0_1e+07:
+    set:
+      rig.friction.sigma0: "1e+07 N/m"
+      controller.kind: "pid"
+    vary: *pid_ki
+  ko@sigma0_1e+07:
+    set: *sigma0_1e_07
+    vary: *ko
+  beta_e@sigma0_1e+07:
+    set: *sigma0_1e_07
+    vary: *beta_e
+  cv@sigma0_1e+07:
+    set: *sigma0_1e_07
+    vary: *cv
+  cl@sigma0_1e+07:
+    set: *sigma0_1e_07
+    vary: *cl
+  ports@sigma0_1e+07:
+    mode: zip
+    set: *sigma0_1e_07
+    vary: *ports
+  integrator_check@sigma0_1e+07:
+    set: *sigma0_1e_07
+    vary: *integrator_check
+  # --- @sigma1_0: axis sigma1: LuGre bristle damping sigma1 = 0 N*s/m
+  #     RIG-NOTES: 0 to 3 sqrt(sigma0 m_p): undamped to thrice critical bristles (docs/rig-notes.md)
+  comparison@sigma1_0:
+    mode: zip
+    set: &sigma1_0
+      rig.friction.sigma1: "0 N*s/m"
+    vary: *comparison
+  pid_ki@sigma1_0:
+    set:
+      rig.friction.sigma1: "0 N*s/m"
+      controller.kind: "pid"
+    vary: *pid_ki
+  ko@sigma1_0:
+    set: *sigma1_0
+    vary: *ko
+  beta_e@sigma1_0:
+    set: *sigma1_0
+    vary: *beta_e
+  cv@sigma1_0:
+    set: *sigma1_0
+    vary: *cv
+  cl@sigma1_0:
+    set: *sigma1_0
+    vary: *cl
+  ports@sigma1_0:
+    mode: zip
+    set: *sigma1_0
+    vary: *ports
+  integrator_check@sigma1_0:
+    set: *sigma1_0
+    vary: *integrator_check
+  # --- @sigma1_1000: axis sigma1: LuGre bristle damping sigma1 = 1000 N*s/m
+  #     RIG-NOTES: 0 to 3 sqrt(sigma0 m_p): undamped to thrice critical bristles (docs/rig-notes.md)
+  comparison@sigma1_1000:
+    mode: zip
+    set: &sigma1_1000
+      rig.friction.sigma1: "1000 N*s/m"
+    vary: *comparison
+  pid_ki@sigma1_1000:
+    set:
+      rig.friction.sigma1: "1000 N*s/m"
+      controller.kind: "pid"
+    vary: *pid_ki
+  ko@sigma1_1000:
+    set: *sigma1_1000
+    vary: *ko
+  beta_e@sigma1_1000:
+    set: *sigma1_1000
+    vary: *beta_e
+  cv@sigma1_1000:
+    set: *sigma1_1000
+    vary: *cv
+  cl@sigma1_1000:
+    set: *sigma1_1000
+    vary: *cl
+  ports@sigma1_1000:
+    mode: zip
+    set: *sigma1_1000
+    vary: *ports
+  integrator_check@sigma1_1000:
+    set: *sigma1_1000
+    vary: *integrator_check
+  # --- @sigma1_9000: axis sigma1: LuGre bristle damping sigma1 = 9000 N*s/m
+  #     RIG-NOTES: 0 to 3 sqrt(sigma0 m_p): undamped to thrice critical bristles (docs/rig-notes.md)
+  comparison@sigma1_9000:
+    mode: zip
+    set: &sigma1_9000
+      rig.friction.sigma1: "9000 N*s/m"
+    vary: *comparison
+  pid_ki@sigma1_9000:
+    set:
+      rig.friction.sigma1: "9000 N*s/m"
+      controller.kind: "pid"
+    vary: *pid_ki
+  ko@sigma1_9000:
+    set: *sigma1_9000
+    vary: *ko
+  beta_e@sigma1_9000:
+    set: *sigma1_9000
+    vary: *beta_e
+  cv@sigma1_9000:
+    set: *sigma1_9000
+    vary: *cv
+  cl@sigma1_9000:
+    set: *sigma1_9000
+    vary: *cl
+  ports@sigma1_9000:
+    mode: zip
+    set: *sigma1_9000
+    vary: *ports
+  integrator_check@sigma1_9000:
+    set: *sigma1_9000
+    vary: *integrator_check
+  # --- @fric_tanh: axis friction: friction model = tanh
+  #     RIG-NOTES: the tanh-smoothed Coulomb model, v_eps = 1 mm/s (docs/model.md)
+  comparison@fric_tanh:
+    mode: zip
+    set: &fric_tanh
+      rig.friction.model: "tanh"
+    vary: *comparison
+  pid_ki@fric_tanh:
+    set:
+      rig.friction.model: "tanh"
+      controller.kind: "pid"
+    vary: *pid_ki
+  ko@fric_tanh:
+    set: *fric_tanh
+    vary: *ko
+  beta_e@fric_tanh:
+    set: *fric_tanh
+    vary: *beta_e
+  cv@fric_tanh:
+    set: *fric_tanh
+    vary: *cv
+  cl@fric_tanh:
+    set: *fric_tanh
+    vary: *cl
+  ports@fric_tanh:
+    mode: zip
+    set: *fric_tanh
+    vary: *ports
+  integrator_check@fric_tanh:
+    set: *fric_tanh
     vary: *integrator_check
   # --- @spool_80Hz: axis f_n: spool natural frequency f_n = 80 Hz
   #     RIG-NOTES: spool dynamics 80 to 160 Hz

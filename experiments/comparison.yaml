@@ -24,12 +24,13 @@
 #   experiments/tuning/pid_simc.yaml, with the Tyreus-Luyben and min-ITAE records beside it.
 #   `make tune` re-runs all three and rewrites the records, the PIDParams defaults and the
 #   pid_rules groups of experiments/robustness.yaml (docs/controllers.md, "Tuning rules").
-#   SIMC on the paper preset (2026-12-15, rig digest in the record): k' = 5.53e7 N/(A s)
-#   (step test), Ku = 7.20e-6 A/N, Pu = 9.17 ms (ultimate-gain test), theta = Pu/4 =
-#   2.29 ms, tau_c = 2 theta (theta and 1.5 theta fail a margin):
-#   controller: {kind: pid, Kp: 2.6310311366701227e-06, Ki: 9.568912490987957e-05, Kd: 0.0}
-#   Kc = 2.631e-6 A/N, tau_I = 27.5 ms; gains x 2: ok, 0 sign changes; one extra sample of
-#   delay: ok, 0; measured gain margin in [2.217, 2.223); feasible.
+#   SIMC on the paper preset (2026-12-15, issue-14 physics, rig digest 3383d4f29adc91ed in
+#   the record): k' = 8.36e7 N/(A s) (step test), Ku = 8.96e-6 A/N, Pu = 10.89 ms
+#   (ultimate-gain test), theta = Pu/4 = 2.72 ms, tau_c = theta (the first tried; it meets
+#   every criterion on this rig):
+#   controller: {kind: pid, Kp: 2.1957375263763054e-06, Ki: 0.00010077412198374572, Kd: 0.0}
+#   Kc = 2.196e-6 A/N, tau_I = 21.8 ms; gains x 2: ok, 0 sign changes; one extra sample of
+#   delay: ok, 0; feasible.
 #
 # LSFI record (ehbench tune experiments/comparison.yaml --controller lsfi --out
 #   results/tune/comparison_lsfi.yaml; 2026-12-15; same rig; the design model's K_s is the

@@ -46,7 +46,7 @@ class PIDParams:
     """PID on the pressure-force error with filtered derivative and clamping anti-windup."""
 
     Kp: float = fld(
-        2.6310311366701227e-06,
+        2.1957375263763054e-06,
         "A/N",
         "proportional gain",
         lo=0.0,
@@ -54,7 +54,7 @@ class PIDParams:
         shown="mA/kN",
     )
     Ki: float = fld(
-        9.568912490987957e-05,
+        0.00010077412198374572,
         "A/(N*s)",
         "integral gain",
         lo=0.0,

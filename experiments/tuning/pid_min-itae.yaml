@@ -1,21 +1,21 @@
 # ehbench tune experiments/comparison.yaml --controller pid --rule min-itae
 controller:
   kind: pid
-  Kp: 2.259014077539678e-06
-  Ki: 0.0007719639010815244
-  Kd: 2.4084234590634847e-09
+  Kp: 2.359051351035701e-06
+  Ki: 0.001273372521440462
+  Kd: 1.1024941760205741e-08
   tau_d: 0.001
 tuning:
   method: minimum ITAE over the PID shape (Ti = Kp/Ki, Td = Kd/Kp), each shape at the largest gain meeting
     gain margin 2 and delay margin 1 sample by simulation; zero steady-state error and no sustained oscillation
     at the nominal gains; grid, then Nelder-Mead (ehbench.tune)
-  objective_itae_Ns2: 0.6179696211075598
-  Ti_s: 0.0029263208737802257
-  Td_s: 0.0010661391989582156
-  gain_x_Kp0: 0.49999999999999983
+  objective_itae_Ns2: 0.21654581607580137
+  Ti_s: 0.00185260111343309
+  Td_s: 0.004673464083503494
+  gain_x_Kp0: 0.5221368912137068
   gain_capped: false
   criteria:
-    steady_state_error_frac: 7.807406380874454e-05
+    steady_state_error_frac: 8.668432603019482e-05
     steady_state_error_bound: 0.002
     oscillation_count: 0.0
     oscillation_count_bound: 2
@@ -24,25 +24,25 @@ tuning:
     gain_margin_met: 2.0
     at_gain_margin:
       status: ok
-      oscillation_count: 2.0
+      oscillation_count: 0.0
     delay_margin_required_samples: 1.0
     with_extra_delay:
       status: ok
-      oscillation_count: 2.0
+      oscillation_count: 0.0
     feasible: true
   checks:
     gain_margin_between:
-    - 2.0
     - 2.005422550100405
+    - 2.0108598022256055
     itae_with_gains_scaled:
-      x0.5: 2.1991601732801316
-      x0.71: 1.0599403521132
-      x0.84: 0.8171335172580206
+      x0.5: 1.6193530155393572
+      x0.71: 0.45408515178740066
+      x0.84: 0.2969173989340368
   grid_best:
     Ti_s: 0.0031622776601683794
-    Td_s: 0.001
-    gain_x_Kp0: 0.5081891574554763
-    objective_itae_Ns2: 0.6416254298656054
+    Td_s: 0.0031622776601683794
+    gain_x_Kp0: 0.5913923554921704
+    objective_itae_Ns2: 0.318572514286554
   optimiser:
     criteria:
       ss_tol: 0.002
@@ -68,8 +68,8 @@ tuning:
     maxfev: 80
     penalty: 100.0
     infeasible_cost: 1000.0
-    shapes: 57
-    simulations: 1193
+    shapes: 84
+    simulations: 1531
     converged: true
     message: Optimization terminated successfully.
   provenance:
@@ -77,4 +77,4 @@ tuning:
     command: ehbench tune experiments/comparison.yaml --controller pid --rule min-itae
     spec: comparison
     rig_preset: paper
-    rig_digest: 6da9e2be8da820ca
+    rig_digest: 3383d4f29adc91ed

@@ -1,8 +1,8 @@
 # ehbench tune experiments/comparison.yaml --controller pid --rule simc
 controller:
   kind: pid
-  Kp: 2.6310311366701227e-06
-  Ki: 9.568912490987957e-05
+  Kp: 2.1957375263763054e-06
+  Ki: 0.00010077412198374572
   Kd: 0.0
   tau_d: 0.001
 tuning:
@@ -11,34 +11,30 @@ tuning:
     k'' from the step test; tau_c the first of tau_c_factors x theta meeting the criteria'
   rule: simc
   plant:
-    k_prime_N_per_As: 55293056.64914051
-    theta_step_test_s: 0.00108
-    step_test_residual: 0.013823601220906956
+    k_prime_N_per_As: 83608063.72285898
+    theta_step_test_s: 0.0013000000000000002
+    step_test_residual: 0.01504566086320846
     step_test_window_s:
     - 0.097
     - 0.12
-    Ku_A_per_N: 7.197095546368316e-06
+    Ku_A_per_N: 8.962079135967429e-06
     Ku_between:
-    - 7.193246738893189e-06
-    - 7.2009464131804185e-06
-    Pu_s: 0.009165204297938904
-    theta_effective_s: 0.002291301074484726
-    Ku_of_step_model_A_per_N: 2.630422572869674e-05
-  Kc_A_per_N: 2.6310311366701227e-06
-  tau_I_s: 0.02749561289381671
+    - 8.95728646412516e-06
+    - 8.96687437216928e-06
+    Pu_s: 0.01089435205761686
+    theta_effective_s: 0.002723588014404215
+    Ku_of_step_model_A_per_N: 1.4452013513559537e-05
+  Kc_A_per_N: 2.1957375263763054e-06
+  tau_I_s: 0.02178870411523372
   tau_D_s: 0.0
-  tau_c_s: 0.004582602148969452
+  tau_c_s: 0.002723588014404215
   tau_c_tried:
   - tau_c_over_theta: 1.0
-    feasible: false
-  - tau_c_over_theta: 1.5
-    feasible: false
-  - tau_c_over_theta: 2.0
     feasible: true
-  overshoot_pct: 3.899226012310252
-  objective_itae_Ns2: 3.11326496772229
+  overshoot_pct: 2.329195435052634
+  objective_itae_Ns2: 2.007977294872182
   criteria:
-    steady_state_error_frac: 6.056152787105778e-05
+    steady_state_error_frac: 6.430729422480151e-05
     steady_state_error_bound: 0.002
     oscillation_count: 0.0
     oscillation_count_bound: 2
@@ -55,8 +51,8 @@ tuning:
     feasible: true
   checks:
     gain_margin_between:
-    - 2.216736823447357
-    - 2.222747006689635
+    - 3.0927843662820433
+    - 3.10116975537
   settings:
     criteria:
       ss_tol: 0.002
@@ -82,10 +78,10 @@ tuning:
     ku_bisections: 12
     osc_window: 0.2
     osc_tol: 0.002
-    simulations: 48
+    simulations: 30
   provenance:
     date: '2026-12-15'
     command: ehbench tune experiments/comparison.yaml --controller pid --rule simc
     spec: comparison
     rig_preset: paper
-    rig_digest: 6da9e2be8da820ca
+    rig_digest: 3383d4f29adc91ed

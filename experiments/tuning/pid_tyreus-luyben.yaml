@@ -1,55 +1,55 @@
 # ehbench tune experiments/comparison.yaml --controller pid --rule tyreus-luyben
 controller:
   kind: pid
-  Kp: 3.2714070665310525e-06
-  Ki: 0.0001622444152602218
-  Kd: 4.759224461345731e-09
+  Kp: 4.0736723345306495e-06
+  Ki: 0.00016996598174683273
+  Kd: 7.044447711071566e-09
   tau_d: 0.001
 tuning:
   method: 'Tyreus-Luyben PID (Tyreus and Luyben 1992): Kc = Ku/2.2, tau_I = 2.2 Pu, tau_D = Pu/6.3 from
     the ultimate-gain test'
   rule: tyreus-luyben
   plant:
-    k_prime_N_per_As: 55293056.64914051
-    theta_step_test_s: 0.00108
-    step_test_residual: 0.013823601220906956
+    k_prime_N_per_As: 83608063.72285898
+    theta_step_test_s: 0.0013000000000000002
+    step_test_residual: 0.01504566086320846
     step_test_window_s:
     - 0.097
     - 0.12
-    Ku_A_per_N: 7.197095546368316e-06
+    Ku_A_per_N: 8.962079135967429e-06
     Ku_between:
-    - 7.193246738893189e-06
-    - 7.2009464131804185e-06
-    Pu_s: 0.009165204297938904
-    theta_effective_s: 0.002291301074484726
-    Ku_of_step_model_A_per_N: 2.630422572869674e-05
-  Kc_A_per_N: 3.2714070665310525e-06
-  tau_I_s: 0.020163449455465592
-  tau_D_s: 0.0014547943330061753
+    - 8.95728646412516e-06
+    - 8.96687437216928e-06
+    Pu_s: 0.01089435205761686
+    theta_effective_s: 0.002723588014404215
+    Ku_of_step_model_A_per_N: 1.4452013513559537e-05
+  Kc_A_per_N: 4.0736723345306495e-06
+  tau_I_s: 0.023967574526757095
+  tau_D_s: 0.0017292622313677558
   tau_c_s: nan
   tau_c_tried: []
-  overshoot_pct: 2.959546422805412
-  objective_itae_Ns2: 2.08309077551977
+  overshoot_pct: 0.9233860372298598
+  objective_itae_Ns2: 1.1200448661115554
   criteria:
-    steady_state_error_frac: 6.867262312942178e-05
+    steady_state_error_frac: 7.687474823454371e-05
     steady_state_error_bound: 0.002
     oscillation_count: 0.0
     oscillation_count_bound: 2
     status: ok
     gain_margin_required: 2.0
-    gain_margin_met: 1.383909881963832
+    gain_margin_met: 1.6457554781539652
     at_gain_margin:
       status: ok
-      oscillation_count: 150.0
+      oscillation_count: 118.0
     delay_margin_required_samples: 1.0
     with_extra_delay:
       status: ok
-      oscillation_count: 19.0
+      oscillation_count: 23.0
     feasible: false
   checks:
     gain_margin_between:
-    - 1.3989796725383112
-    - 1.4027726912202048
+    - 1.6457554781539652
+    - 1.650217573920618
   settings:
     criteria:
       ss_tol: 0.002
@@ -81,4 +81,4 @@ tuning:
     command: ehbench tune experiments/comparison.yaml --controller pid --rule tyreus-luyben
     spec: comparison
     rig_preset: paper
-    rig_digest: 6da9e2be8da820ca
+    rig_digest: 3383d4f29adc91ed
