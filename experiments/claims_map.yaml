@@ -414,67 +414,67 @@ groups:
   integrator_check@Fc_100N:
     set: *Fc_100N
     vary: *integrator_check
-  # --- @sigma0_100000: axis sigma0: LuGre bristle stiffness sigma0 = 100000 N/m
+  # --- @sigma0_0.1MN: axis sigma0: LuGre bristle stiffness sigma0 = 100000 N/m
   #     RIG-NOTES: presliding 300 to 3 um at F_c = 30 N (docs/rig-notes.md)
-  comparison@sigma0_100000:
+  comparison@sigma0_0.1MN:
     mode: zip
-    set: &sigma0_100000
+    set: &sigma0_0_1MN
       rig.friction.sigma0: "100000 N/m"
     vary: *comparison
-  pid_ki@sigma0_100000:
+  pid_ki@sigma0_0.1MN:
     set:
       rig.friction.sigma0: "100000 N/m"
       controller.kind: "pid"
     vary: *pid_ki
-  ko@sigma0_100000:
-    set: *sigma0_100000
+  ko@sigma0_0.1MN:
+    set: *sigma0_0_1MN
     vary: *ko
-  beta_e@sigma0_100000:
-    set: *sigma0_100000
+  beta_e@sigma0_0.1MN:
+    set: *sigma0_0_1MN
     vary: *beta_e
-  cv@sigma0_100000:
-    set: *sigma0_100000
+  cv@sigma0_0.1MN:
+    set: *sigma0_0_1MN
     vary: *cv
-  cl@sigma0_100000:
-    set: *sigma0_100000
+  cl@sigma0_0.1MN:
+    set: *sigma0_0_1MN
     vary: *cl
-  ports@sigma0_100000:
+  ports@sigma0_0.1MN:
     mode: zip
-    set: *sigma0_100000
+    set: *sigma0_0_1MN
     vary: *ports
-  integrator_check@sigma0_100000:
-    set: *sigma0_100000
+  integrator_check@sigma0_0.1MN:
+    set: *sigma0_0_1MN
     vary: *integrator_check
-  # --- @sigma0_1e+07: axis sigma0: LuGre bristle stiffness sigma0 = 1e+07 N/m
+  # --- @sigma0_10MN: axis sigma0: LuGre bristle stiffness sigma0 = 1e+07 N/m
   #     RIG-NOTES: presliding 300 to 3 um at F_c = 30 N (docs/rig-notes.md)
-  comparison@sigma0_1e+07:
+  comparison@sigma0_10MN:
     mode: zip
-    set: &sigma0_1e_07
+    set: &sigma0_10MN
       rig.friction.sigma0: "1e+07 N/m"
     vary: *comparison
-  pid_ki@sigma0_1e+07:
+  pid_ki@sigma0_10MN:
     set:
       rig.friction.sigma0: "1e+07 N/m"
       controller.kind: "pid"
     vary: *pid_ki
-  ko@sigma0_1e+07:
-    set: *sigma0_1e_07
+  ko@sigma0_10MN:
+    set: *sigma0_10MN
     vary: *ko
-  beta_e@sigma0_1e+07:
-    set: *sigma0_1e_07
+  beta_e@sigma0_10MN:
+    set: *sigma0_10MN
     vary: *beta_e
-  cv@sigma0_1e+07:
-    set: *sigma0_1e_07
+  cv@sigma0_10MN:
+    set: *sigma0_10MN
     vary: *cv
-  cl@sigma0_1e+07:
-    set: *sigma0_1e_07
+  cl@sigma0_10MN:
+    set: *sigma0_10MN
     vary: *cl
-  ports@sigma0_1e+07:
+  ports@sigma0_10MN:
     mode: zip
-    set: *sigma0_1e_07
+    set: *sigma0_10MN
     vary: *ports
-  integrator_check@sigma0_1e+07:
-    set: *sigma0_1e_07
+  integrator_check@sigma0_10MN:
+    set: *sigma0_10MN
     vary: *integrator_check
   # --- @sigma1_0: axis sigma1: LuGre bristle damping sigma1 = 0 N*s/m
   #     RIG-NOTES: 0 to 3 sqrt(sigma0 m_p): undamped to thrice critical bristles (docs/rig-notes.md)

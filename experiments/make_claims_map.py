@@ -87,7 +87,7 @@ def _ax(name, what, keys, values, lo, hi, unit, source) -> MapAxis:  # noqa: ANN
 AXES: tuple[MapAxis, ...] = (
     _ax(STIFF, "specimen stiffness K_s", ("rig.specimen.K_s",), [(f"Ks_{v}MN", f"{v} MN/m") for v in (1, 2, 3, 5, 10, 20, 30)], 0.5e6, 30e6, "N/m", "specimen stiffness 0.5 to 30 MN/m (bonded neoprene pad)"),  # noqa: E501
     _ax(FRICTION, "Coulomb friction F_c (F_s = F_c: no Stribeck)", ("rig.friction.F_c", "rig.friction.F_s"), [(f"Fc_{v}N", f"{v} N") for v in (0, 10, 60, 100)], 0.0, 100.0, "N", "Coulomb friction well below 1 % of the 10 kN stall force"),  # noqa: E501
-    _ax("sigma0", "LuGre bristle stiffness sigma0", ("rig.friction.sigma0",), [(f"sigma0_{v:g}", f"{v:g} N/m") for v in (1e5, 1e7)], 1e5, 1e7, "N/m", "presliding 300 to 3 um at F_c = 30 N (docs/rig-notes.md)"),  # noqa: E501
+    _ax("sigma0", "LuGre bristle stiffness sigma0", ("rig.friction.sigma0",), [(f"sigma0_{v / 1e6:g}MN", f"{v:g} N/m") for v in (1e5, 1e7)], 1e5, 1e7, "N/m", "presliding 300 to 3 um at F_c = 30 N (docs/rig-notes.md)"),  # noqa: E501
     _ax("sigma1", "LuGre bristle damping sigma1", ("rig.friction.sigma1",), [(f"sigma1_{v:g}", f"{v:g} N*s/m") for v in (0, 1000, 9000)], 0.0, 9.5e3, "N*s/m", "0 to 3 sqrt(sigma0 m_p): undamped to thrice critical bristles (docs/rig-notes.md)"),  # noqa: E501
     _ax("friction", "friction model", ("rig.friction.model",), [("fric_tanh", "tanh")], 0.0, 0.0, CHOICE, "the tanh-smoothed Coulomb model, v_eps = 1 mm/s (docs/model.md)"),  # noqa: E501
     _ax("f_n", "spool natural frequency f_n", ("rig.valve.f_n",), [(f"spool_{v}Hz", f"{v} Hz") for v in (80, 120, 160)], 80.0, 160.0, "Hz", "spool dynamics 80 to 160 Hz"),  # noqa: E501
