@@ -4,7 +4,8 @@ The paper's reference (Eq 39) is ``F_d = A_F tanh((t - t0)/T)`` with T = 0.02 s.
 literally it runs from -A_F to +A_F (`Tanh`). The two-level form of the same shape,
 ``F0 + (F1 - F0)(1 + tanh((t - t0)/T))/2`` (`SmoothStep`), and its sums (`Pulse`,
 `Blocks`) are what a force step between two loads needs. `Sine` and `Chirp` are for
-tracking studies. Every kind is a frozen dataclass in SI units with
+tracking studies, `SineBlocks` (blocks of sine cycles of different amplitudes) for block
+loading as fatigue tests run it. Every kind is a frozen dataclass in SI units with
 
 - ``evaluate(t) -> (F_d, dF_d/dt)``: vectorised, derivative analytic (the controller
   feeds it forward);
@@ -452,6 +453,68 @@ def _check_blocks(levels: tuple[float, ...], times: tuple[float, ...]) -> None:
         _check_different(f"levels[{j}]", levels[j], f"levels[{j - 1}]", levels[j - 1])
 
 
+@dataclass(frozen=True)
+class SineBlocks(_Kind):
+    """Block loading: blocks of whole sine cycles of one frequency, one amplitude per block.
+
+    ``offset + amplitudes[j] sin(2 pi frequency (t - t0))`` over block j, which holds
+    ``cycles[j]`` whole cycles; the blocks follow each other from t0 without a gap. The
+    amplitude changes where the sine crosses its mean, so F_d is continuous (its derivative
+    jumps). Before t0 and after the last block F_d holds ``offset``.
+
+    Parameters
+    ----------
+    offset : float
+        Mean level [N].
+    amplitudes : tuple of float
+        Amplitude of each block [N], at least one.
+    cycles : tuple of int
+        Whole cycles of each block [-], >= 1, one per amplitude.
+    frequency : float
+        Frequency [Hz], > 0.
+    t0 : float
+        Start of the first block [s], 0 by default.
+    """
+
+    offset: float = fld(MISSING, "N", plausible=(-5e4, 5e4), shown="kN")
+    amplitudes: tuple[float, ...] = fld(MISSING, "N", plausible=(-5e4, 5e4), shown="kN")
+    cycles: tuple[int, ...] = fld(MISSING, "")
+    frequency: float = fld(MISSING, "Hz", plausible=(1e-3, 1e3), shown="Hz")
+    t0: float = fld(0.0, "s", plausible=(0.0, 3600.0), shown="s")
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "amplitudes", tuple(float(v) for v in self.amplitudes))
+        _check_fields(self, positive=("frequency",))
+        if not self.amplitudes:
+            raise ValueError("amplitudes: () has 0 entries, expected >= 1 [N]")
+        if len(self.cycles) != len(self.amplitudes):
+            raise ValueError(
+                f"cycles: {self.cycles!r} has {len(self.cycles)} entries, expected "
+                f"len(amplitudes) = {len(self.amplitudes)} [-]"
+            )
+        for j, n in enumerate(self.cycles):
+            if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+                raise ValueError(f"cycles[{j}]: {n!r} is not a whole number >= 1 [-]")
+        for j, v in enumerate(self.amplitudes):
+            _check_finite(f"amplitudes[{j}]", v, "N")
+
+    def block_starts(self) -> tuple[float, ...]:
+        """Start time of each block and the end of the last one [s] (len(cycles) + 1)."""
+        edges = np.concatenate([[0.0], np.cumsum(self.cycles)]) / self.frequency + self.t0
+        return tuple(float(v) for v in edges)
+
+    def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return F_d [N] and dF_d/dt [N/s] at times ``t`` [s]."""
+        t = np.asarray(t, dtype=float)
+        w = 2.0 * np.pi * self.frequency
+        edges = np.asarray(self.block_starts())
+        amp = np.zeros(t.shape)
+        for j, a in enumerate(self.amplitudes):
+            amp = np.where((t >= edges[j]) & (t < edges[j + 1]), a, amp)
+        arg = w * (t - self.t0)
+        return self.offset + amp * np.sin(arg), amp * w * np.cos(arg)
+
+
 REFERENCES: dict[str, type] = {
     "smooth_step": SmoothStep,
     "tanh": Tanh,
@@ -459,4 +522,5 @@ REFERENCES: dict[str, type] = {
     "sine": Sine,
     "chirp": Chirp,
     "blocks": Blocks,
+    "sine_blocks": SineBlocks,
 }
