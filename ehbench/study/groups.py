@@ -32,6 +32,7 @@ from ehbench.core.strict import SpecError, merge
 from ehbench.core.units import SIValue
 from ehbench.sim.case import Case
 from ehbench.store import Listing, make_listing
+from ehbench.study import frequency
 from ehbench.study.bases import group_base, parse_controllers
 from ehbench.study.keys import (
     STRUCTURAL,
@@ -101,6 +102,8 @@ def _parse_group(spec: Spec, name: Any, body: Any) -> Group:
         raise spec.error(path, "a group name uses letters, digits, '_', '.', '-' and '@' only")
     if not isinstance(body, dict):
         raise spec.error(path, f"expected a mapping with vary/mode/set, got {body!r}")
+    if body.get("kind") == frequency.KIND:  # stepped sines (ehbench.study.frequency)
+        return frequency.parse_frequency_group(spec, name, body)
     if body.get("kind", "grid") != "grid":  # monte_carlo, sensitivity (or a bad kind)
         return parse_sampled_group(spec, name, body)
     unknown = [k for k in body if k not in GROUP_KEYS]
@@ -187,6 +190,8 @@ def raw_count(body: Any) -> int:
     0 where the group is malformed (its parsing reports that)."""
     if not isinstance(body, dict):
         return 0
+    if body.get("kind") == frequency.KIND:
+        return frequency.frequency_count(body)
     if body.get("kind", "grid") != "grid":
         return sampled_count(body)
     vary = body.get("vary")

@@ -154,6 +154,16 @@ def build_case(doc: dict[str, Any], label: str = "") -> Case:
     )
 
 
+def _check_periodic(case: Case) -> None:
+    """SpecError for a sine reference with too few samples per cycle or a sine block shorter
+    than its settling window (:func:`ehbench.study.frequency.check_periodic`)."""
+    from ehbench.study.frequency import check_periodic  # noqa: PLC0415 (it imports this module)
+
+    problem = check_periodic(case)
+    if problem:
+        raise SpecError(problem)
+
+
 def _node_lines(node: yaml.Node, path: str, out: dict[str, int]) -> None:
     """Record the 1-based line of every key path below ``node``; duplicate keys are errors."""
     if isinstance(node, yaml.MappingNode):
@@ -266,6 +276,7 @@ def load_spec(
         raise with_line(SpecError(f"name: expected a non-empty string, got {name!r}"), lines)
     try:
         base = build_case(doc, label="base")
+        _check_periodic(base)
     except SpecError as exc:
         raise with_line(exc, lines) from None
     return Spec(name=name, text=text, doc=doc, base=base, overrides=tuple(overrides),
