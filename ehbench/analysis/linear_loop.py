@@ -110,21 +110,33 @@ def plant_ss(case: Any, F_op: float, c_extra: float = 0.0,
     return A, B, C
 
 
-def _discrete_plant(case: Any, F_op: float, c_extra: float, flow_factor: float) -> Any:
-    ct = _control()
+def _zoh(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-order-hold discretisation (the matrix exponential of [[A, B], [0, 0]] Ts), as
+    ``control.sample_system(..., method="zoh")`` computes it (checked in the tests)."""
+    import scipy.linalg  # noqa: PLC0415
+
+    n, m = A.shape[0], B.shape[1]
+    M = np.zeros((n + m, n + m))
+    M[:n, :n], M[:n, n:] = A, B
+    E = scipy.linalg.expm(M * Ts)
+    return E[:n, :n], E[:n, n:]
+
+
+def _discrete_plant(case: Any, F_op: float, c_extra: float,
+                    flow_factor: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     A, B, C = plant_ss(case, F_op, c_extra, flow_factor)
-    Pd = ct.sample_system(ct.ss(A, B, C, np.zeros((5, 1))), case.sim.Ts, method="zoh")
+    Ad, Bd = _zoh(A, B, case.sim.Ts)
     delay = case.sim.delay
     if delay not in (0.0, 1.0):
         raise ValueError(f"sim.delay: {delay!r}: the linear loop models 0 or 1 sample only")
     if delay == 1.0:  # one more state: the command of the previous sample
-        n = Pd.A.shape[0]
-        Ad = np.zeros((n + 1, n + 1))
-        Ad[:n, :n], Ad[:n, n:] = Pd.A, Pd.B
-        Bd = np.zeros((n + 1, 1))
-        Bd[n, 0] = 1.0
-        Pd = ct.ss(Ad, Bd, np.hstack([Pd.C, np.zeros((5, 1))]), np.zeros((5, 1)), case.sim.Ts)
-    return Pd
+        n = Ad.shape[0]
+        A1 = np.zeros((n + 1, n + 1))
+        A1[:n, :n], A1[:n, n:] = Ad, Bd
+        B1 = np.zeros((n + 1, 1))
+        B1[n, 0] = 1.0
+        Ad, Bd, C = A1, B1, np.hstack([C, np.zeros((C.shape[0], 1))])
+    return Ad, Bd, C
 
 
 def _pid_ss(p: Any, Ts: float) -> tuple[np.ndarray, ...]:
@@ -143,9 +155,13 @@ def _pid_ss(p: Any, Ts: float) -> tuple[np.ndarray, ...]:
 def closed_loop(case: Any, F_op: float, c_extra: float = 0.0, flow_factor: float = 1.0) -> Any:
     """The discrete closed loop F_d[k] -> (F[k], v_p[k], u[k]) (a ``control.StateSpace``
     with dt = Ts; F the first output); ``c_extra`` and ``flow_factor`` as in `plant_ss`."""
-    ct = _control()
-    Pd = _discrete_plant(case, F_op, c_extra, flow_factor)
-    Ap, Bp, Cp = np.asarray(Pd.A), np.asarray(Pd.B), np.asarray(Pd.C)
+    return _control().ss(*closed_loop_matrices(case, F_op, c_extra, flow_factor), case.sim.Ts)
+
+
+def closed_loop_matrices(case: Any, F_op: float, c_extra: float = 0.0,
+                         flow_factor: float = 1.0) -> tuple[np.ndarray, ...]:  # fmt: skip
+    """(A, B, C, D) of :func:`closed_loop`."""
+    Ap, Bp, Cp = _discrete_plant(case, F_op, c_extra, flow_factor)
     n, Ts = Ap.shape[0], case.sim.Ts
     cF, cx, cb, ct_ = Cp[3], Cp[0], Cp[1], Cp[2]
     if case.controller_kind == "pid":
@@ -188,12 +204,14 @@ def closed_loop(case: Any, F_op: float, c_extra: float = 0.0, flow_factor: float
     C[0, :n], C[1, :n], C[2] = cF, Cp[4], Cu[0]
     D = np.zeros((3, 1))
     D[2, 0] = Du[0, 0]
-    return ct.ss(A, B, C, D, Ts)
+    return A, B, C, D
 
 
-def _response(sys: Any, f: float) -> np.ndarray:
-    resp = _control().frequency_response(sys, [2.0 * np.pi * f])
-    return np.asarray(resp.complex).reshape(-1)  # (F, v_p, u) per unit F_d
+def _response(mats: tuple[np.ndarray, ...], f: float, Ts: float) -> np.ndarray:
+    """C (z I - A)^-1 B + D at z = exp(j 2 pi f Ts): (F, v_p, u) per unit F_d."""
+    A, B, C, D = mats
+    z = np.exp(2j * np.pi * f * Ts)
+    return (C @ np.linalg.solve(z * np.eye(A.shape[0]) - A, B) + D).ravel()
 
 
 def quasi_linear(case: Any, F_op: float, f: float, amplitude: float | None,
@@ -202,19 +220,21 @@ def quasi_linear(case: Any, F_op: float, f: float, amplitude: float | None,
     of the describing functions at the velocity and current amplitudes of that response
     (fixed-point iteration from the Jacobian's own values); (H, c_extra, flow_factor).
     ``amplitude`` None: the plain Jacobian loop (no friction, one-sided flow gain)."""
-    c_extra, factor = 0.0, 1.0
-    H = _response(closed_loop(case, F_op), f)
-    if amplitude is None:
-        return complex(H[0]), c_extra, factor
-    m = case.controller.model
-    op = operating_point(m, F_op)
-    drop_on, drop_off = (m.p_S - op.p_b, op.p_b - m.p_R) if op.branch > 0 else (
-        op.p_b - m.p_R, m.p_S - op.p_b)  # fmt: skip
-    for _ in range(iterations):
-        c_extra = friction_damping(case.rig, amplitude * abs(H[1]))
-        factor = flow_gain_factor(drop_on, drop_off, op.i, amplitude * abs(H[2]))
-        H = _response(closed_loop(case, F_op, c_extra, factor), f)
-    return complex(H[0]), c_extra, factor
+    c_extra, factor, Ts = 0.0, 1.0, case.sim.Ts
+    H = _response(closed_loop_matrices(case, F_op), f, Ts)
+    if amplitude is not None:
+        m = case.controller.model
+        op = operating_point(m, F_op)
+        drop_on, drop_off = (m.p_S - op.p_b, op.p_b - m.p_R) if op.branch > 0 else (
+            op.p_b - m.p_R, m.p_S - op.p_b)  # fmt: skip
+        for _ in range(iterations):
+            c_extra = friction_damping(case.rig, amplitude * abs(H[1]))
+            factor = flow_gain_factor(drop_on, drop_off, op.i, amplitude * abs(H[2]))
+            H = _response(closed_loop_matrices(case, F_op, c_extra, factor), f, Ts)
+    # the result of record: python-control's frequency_response of the final loop
+    resp = _control().frequency_response(closed_loop(case, F_op, c_extra, factor),
+                                         [2.0 * np.pi * f])  # fmt: skip
+    return complex(np.asarray(resp.complex).reshape(-1)[0]), c_extra, factor
 
 
 def closed_loop_response(case: Any, F_op: float, freqs: np.ndarray,
@@ -222,6 +242,11 @@ def closed_loop_response(case: Any, F_op: float, freqs: np.ndarray,
     """Magnitude [dB] and phase lag [deg, positive behind, unwrapped from the lowest
     frequency] of the linear closed loop at ``freqs`` [Hz], by ``control.frequency_response``;
     with ``amplitude`` [N], the quasi-linear loop of :func:`quasi_linear` at that amplitude."""
-    H = np.array([quasi_linear(case, F_op, float(f), amplitude)[0] for f in freqs])
+    if amplitude is None:  # one loop for all frequencies
+        resp = _control().frequency_response(closed_loop(case, F_op),
+                                             2.0 * np.pi * np.asarray(freqs, dtype=float))
+        H = np.asarray(resp.complex)[0].reshape(-1)
+    else:
+        H = np.array([quasi_linear(case, F_op, float(f), amplitude)[0] for f in freqs])
     lag = -np.degrees(np.unwrap(np.angle(H)))
     return 20.0 * np.log10(np.abs(H)), lag

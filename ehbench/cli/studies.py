@@ -83,6 +83,14 @@ def analyse_sampled(spec: Any, out: Path) -> list[str]:
         return gsa.refresh(out, designs)
 
 
+def analyse_periodic(out: Path) -> bool:
+    """The frequency response and cyclic metrics of a file's periodic runs into its
+    ``/frequency_response`` group (:mod:`ehbench.analysis.frequency`); False if it has none."""
+    from ehbench.analysis.frequency import store_analysis
+
+    return store_analysis(out) is not None
+
+
 @app.command(also=(ValueError,))
 def run(
     spec: SpecArg,
@@ -141,6 +149,7 @@ def run(
         summary = run_study(loaded, target, opts, None if quiet else RichProgress())
         if not (summary.interrupted or summary.stopped):
             analyse_sampled(loaded, target)
+            analyse_periodic(target)
     except KeyboardInterrupt:
         typer.echo("ehbench: interrupted; finished runs are kept, run again to go on", err=True)
         raise typer.Exit(130) from None
@@ -173,13 +182,22 @@ def analyse(
     as_json: JsonOpt = False,
 ) -> None:
     """Morris / Sobol indices and Monte Carlo summaries of the sampled studies, from the stored
-    metrics; stored in /analysis of the file and printed (docs/spec-format.md)."""
+    metrics; the frequency response (-3 dB bandwidth, 45/90 deg lag frequencies, the
+    python-control cross-check) and the cyclic metrics of the periodic runs, from the stored
+    traces. Stored in /analysis and /frequency_response of the file and printed
+    (docs/spec-format.md, docs/metrics.md)."""
+    from ehbench.analysis.frequency import format_frequency, store_analysis
     from ehbench.analysis.gsa import analyse_file, format_analyses
 
     analyses = analyse_file(results, study or [], metric or [])
-    if not analyses:
-        fail(f"{results}: no sampled (monte_carlo, sensitivity) study to analyse")
+    periodic = store_analysis(results) if not (study or metric) else None
+    if not analyses and periodic is None:
+        fail(f"{results}: no sampled (monte_carlo, sensitivity), frequency-response or sine "
+             f"study to analyse")
     if as_json:
-        typer.echo(json.dumps([a.to_json() for a in analyses], indent=2))
+        doc: Any = [a.to_json() for a in analyses]
+        typer.echo(json.dumps(doc if periodic is None else
+                              {"sampled": doc, "periodic": periodic}, indent=2))  # fmt: skip
     else:
-        typer.echo(format_analyses(analyses))
+        text = [format_analyses(analyses)] if analyses else []
+        typer.echo("\n\n".join(text + ([format_frequency(periodic)] if periodic else [])))
