@@ -25,6 +25,7 @@ matplotlib.use("Agg")  # before anything draws; the report never needs a display
 from ehbench import store  # noqa: E402
 from ehbench.analysis import claims as cl  # noqa: E402
 from ehbench.report import html, tables  # noqa: E402
+from ehbench.report.bode import periodic_report  # noqa: E402
 from ehbench.report.cases import Reader, set_heading, set_name, verdict_counts  # noqa: E402
 from ehbench.report.drawing import Drawn, history_item, save  # noqa: E402
 from ehbench.report.plan import Item, plan  # noqa: E402
@@ -101,6 +102,7 @@ class _Read:
     drawn: list[Drawn]
     notes: list[str]
     set_headings: dict[str, str]
+    periodic_tables: list[tables.Table]
 
 
 def _read_and_draw(
@@ -122,12 +124,15 @@ def _read_and_draw(
     items, notes = plan(reader, records, sets, out)
     drawn = _draw(items, say, notes)
     drawn += sampled_figures(f, out, say)
+    periodic, ptables, pnotes = periodic_report(f, out, say)  # ehbench.report.bode
+    drawn += periodic
+    notes += pnotes
     trend = history_item(history_path, out)
     if trend is not None:
         say("drawing the nightly metrics history")
         drawn.append(trend)
     headings = {s: set_heading(s, _first_case(reader, ev)) for s, ev in sets.items() if set_name(s)}
-    return out, _Read(records, prov, infos, claim_sets, drawn, notes, headings)
+    return out, _Read(records, prov, infos, claim_sets, drawn, notes, headings, ptables)
 
 
 def _first_case(reader: Reader, ev: cl.Evidence) -> Mapping[str, Any] | None:
@@ -139,7 +144,7 @@ def _first_case(reader: Reader, ev: cl.Evidence) -> Mapping[str, Any] | None:
 def _write_files(out: Path, results_path: Path, r: _Read, t_start: float) -> list[Path]:
     """metrics.md, metrics.csv, claims.md and index.html; every file of the report."""
     steps: Mapping[str, float] = {rid: info.step_N for rid, info in r.infos.items()}
-    mtables = tables.metric_tables(r.records, steps)
+    mtables = r.periodic_tables + tables.metric_tables(r.records, steps)
     files = [p for d in r.drawn for p in d.files]
     files.append(_write(out / "metrics.md", tables.metrics_markdown(mtables, results_path.name)))
     files.append(_write(out / "metrics.csv", tables.metrics_csv(r.records)))
