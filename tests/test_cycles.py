@@ -14,15 +14,30 @@ from ehbench.sim.cycles import Block, blocks_of, cycle_table, cyclic_summary, se
 TS = 1e-3
 
 
-def _trace(f=10.0, A=3000.0, mean=4000.0, ratio=0.95, lag_deg=12.0, offset_err=25.0,
-           h2=0.03, h3=0.01, duration=2.0, t0=0.0):  # fmt: skip
+def _trace(
+    f=10.0,
+    A=3000.0,
+    mean=4000.0,
+    ratio=0.95,
+    lag_deg=12.0,
+    offset_err=25.0,
+    h2=0.03,
+    h3=0.01,
+    duration=2.0,
+    t0=0.0,
+):
     t = np.arange(int(round(duration / TS)) + 1) * TS
     w = 2 * math.pi * f
     tau = t - t0
     F_d = mean + A * np.sin(w * tau)
     phi = math.radians(lag_deg)
-    F = (mean + offset_err + ratio * A * np.sin(w * tau - phi)
-         + h2 * ratio * A * np.sin(2 * w * tau + 0.3) + h3 * ratio * A * np.sin(3 * w * tau - 1.0))  # fmt: skip
+    F = (
+        mean
+        + offset_err
+        + ratio * A * np.sin(w * tau - phi)
+        + h2 * ratio * A * np.sin(2 * w * tau + 0.3)
+        + h3 * ratio * A * np.sin(3 * w * tau - 1.0)
+    )
     return t, F, F_d
 
 
@@ -74,8 +89,9 @@ def test_negative_control_detects_a_wrong_trace():
 
 
 def test_blocks_of_references_and_per_block_rows():
-    ref = SineBlocks(offset=4000.0, amplitudes=(1000.0, 3000.0, 2000.0), cycles=(5, 5, 5),
-                     frequency=10.0)  # fmt: skip
+    ref = SineBlocks(
+        offset=4000.0, amplitudes=(1000.0, 3000.0, 2000.0), cycles=(5, 5, 5), frequency=10.0
+    )
     t = np.arange(1501) * TS
     F_d, _ = ref.evaluate(t)
     blocks = blocks_of("sine_blocks", ref)

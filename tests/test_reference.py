@@ -30,8 +30,9 @@ SAMPLES = {
     "sine": dict(offset=1000.0, amplitude=500.0, frequency=5.0, phase=0.3, t0=0.1002),
     "chirp": dict(offset=1000.0, amplitude=500.0, f0=2.0, f1=40.0, t0=0.1002, duration=0.3),
     "blocks": dict(levels=(0.0, 2000.0, 500.0, 3000.0), times=(0.1, 0.25, 0.4), T=0.02),
-    "sine_blocks": dict(offset=1000.0, amplitudes=(500.0, 1500.0), cycles=(1, 1), frequency=5.0,
-                        t0=0.1002),
+    "sine_blocks": dict(
+        offset=1000.0, amplitudes=(500.0, 1500.0), cycles=(1, 1), frequency=5.0, t0=0.1002
+    ),
 }
 
 H = 1e-6  # central-difference step [s]

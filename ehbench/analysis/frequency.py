@@ -65,8 +65,11 @@ def context(path: Path) -> Context:
     from ehbench.study.groups import expand
 
     prov = store.provenance(path)
-    spec = spec_from_stored(str(prov.get("spec_name", "spec")), prov["spec_text"],
-                            list(prov.get("spec_overrides") or []))  # fmt: skip
+    spec = spec_from_stored(
+        str(prov.get("spec_name", "spec")),
+        prov["spec_text"],
+        list(prov.get("spec_overrides") or []),
+    )
     cases = {sc.run_id: sc.case for sc in expand(spec)}
     return Context(designs_of(spec), cases, store.read_table(path))
 
@@ -110,18 +113,35 @@ def _points(path: Path, ctx: Context) -> list[dict[str, Any]]:
             case = ctx.cases[r.run_id]
             ref = case.reference
             factors = tuple(float(r.given.get(k, {}).get("scale", 1.0)) for k in keys)
-            p = {"study": d.study, "run_id": r.run_id, "controller": case.controller_kind,
-                 "point": names.get(factors, "nominal"), "amplitude_N": ref.amplitude,
-                 "frequency_hz": ref.frequency, "status": r.status,
-                 "magnitude_db": NAN, "lag_deg": NAN, "cycles": 0.0, "thd_pct": NAN}  # fmt: skip
+            p = {
+                "study": d.study,
+                "run_id": r.run_id,
+                "controller": case.controller_kind,
+                "point": names.get(factors, "nominal"),
+                "amplitude_N": ref.amplitude,
+                "frequency_hz": ref.frequency,
+                "status": r.status,
+                "magnitude_db": NAN,
+                "lag_deg": NAN,
+                "cycles": 0.0,
+                "thd_pct": NAN,
+            }
             if r.status == "ok":
                 tr = store.read_trajectory(path, r.run_id)
-                res = settled_response(tr["t"], tr["F"], tr["F_d"],
-                                       Block(ref.t0, ref.frequency, ref.offset, ref.amplitude, None),
-                                       d.settle, d.settle_cycles)  # fmt: skip
-                p.update(magnitude_db=20.0 * math.log10(res["amplitude_ratio"]),
-                         lag_deg=res["phase_lag_deg"], cycles=res["cycles"],
-                         thd_pct=res["thd_pct"])  # fmt: skip
+                res = settled_response(
+                    tr["t"],
+                    tr["F"],
+                    tr["F_d"],
+                    Block(ref.t0, ref.frequency, ref.offset, ref.amplitude, None),
+                    d.settle,
+                    d.settle_cycles,
+                )
+                p.update(
+                    magnitude_db=20.0 * math.log10(res["amplitude_ratio"]),
+                    lag_deg=res["phase_lag_deg"],
+                    cycles=res["cycles"],
+                    thd_pct=res["thd_pct"],
+                )
             out.append(p)
     return out
 
@@ -139,33 +159,57 @@ def _curves(points: list[dict[str, Any]]) -> list[dict[str, Any]]:
         lag = unwrap_lag(np.array([p["lag_deg"] for p in ok]))
         for p, v in zip(ok, lag, strict=True):
             p["lag_deg"] = float(v)
-        out.append({"study": study, "controller": ctl, "point": point, "amplitude_N": amp,
-                    "frequencies_hz": f.tolist(), "magnitude_db": mag.tolist(),
-                    "lag_deg": lag.tolist(), "failed": len(pts) - len(ok),
-                    "f_min_hz": pts[0]["frequency_hz"], "f_max_hz": pts[-1]["frequency_hz"],
-                    **curve_summary(f, mag, lag)})  # fmt: skip
+        out.append(
+            {
+                "study": study,
+                "controller": ctl,
+                "point": point,
+                "amplitude_N": amp,
+                "frequencies_hz": f.tolist(),
+                "magnitude_db": mag.tolist(),
+                "lag_deg": lag.tolist(),
+                "failed": len(pts) - len(ok),
+                "f_min_hz": pts[0]["frequency_hz"],
+                "f_max_hz": pts[-1]["frequency_hz"],
+                **curve_summary(f, mag, lag),
+            }
+        )
     return out
 
 
-def cross_checks(ctx: Context, curves: list[dict[str, Any]],
-                 n_dense: int = 40) -> list[dict[str, Any]]:  # fmt: skip
+def cross_checks(
+    ctx: Context, curves: list[dict[str, Any]], n_dense: int = 40
+) -> list[dict[str, Any]]:
     """The nominal small-amplitude curve of each linear controller against its quasi-linear
     closed loop (deviations per point, and a dense linear curve for the figure)."""
     from ehbench.analysis.linear_loop import LINEAR_KINDS, closed_loop_response
 
     out: list[dict[str, Any]] = []
     for c in curves:
-        if c["controller"] not in LINEAR_KINDS or c["point"] != "nominal" or not c["frequencies_hz"]:
+        if (
+            c["controller"] not in LINEAR_KINDS
+            or c["point"] != "nominal"
+            or not c["frequencies_hz"]
+        ):
             continue
         if any(x["controller"] == c["controller"] for x in out):  # the first study only
             continue
-        amps = [x["amplitude_N"] for x in curves if x["study"] == c["study"]
-                and x["controller"] == c["controller"] and x["point"] == "nominal"]  # fmt: skip
+        amps = [
+            x["amplitude_N"]
+            for x in curves
+            if x["study"] == c["study"]
+            and x["controller"] == c["controller"]
+            and x["point"] == "nominal"
+        ]
         if c["amplitude_N"] != min(amps):
             continue
-        case = next(ctx.cases[r.run_id] for r in ctx.records if r.study == c["study"]
-                    and r.run_id in ctx.cases
-                    and ctx.cases[r.run_id].controller_kind == c["controller"])  # fmt: skip
+        case = next(
+            ctx.cases[r.run_id]
+            for r in ctx.records
+            if r.study == c["study"]
+            and r.run_id in ctx.cases
+            and ctx.cases[r.run_id].controller_kind == c["controller"]
+        )
         f = np.array(c["frequencies_hz"])
         mean = case.reference.offset
         mag_l, lag_l = closed_loop_response(case, mean, f, c["amplitude_N"])
@@ -176,22 +220,34 @@ def cross_checks(ctx: Context, curves: list[dict[str, Any]],
         d_db = np.array(c["magnitude_db"]) - mag_l
         d_deg = np.array(c["lag_deg"]) - lag_l
         below = f < c["bandwidth_hz"] if math.isfinite(c["bandwidth_hz"]) else np.ones(f.size, bool)
-        out.append({
-            "study": c["study"], "controller": c["controller"], "amplitude_N": c["amplitude_N"],
-            "frequencies_hz": f.tolist(), "deviation_db": d_db.tolist(),
-            "deviation_deg": d_deg.tolist(),
-            "jacobian_deviation_db": (np.array(c["magnitude_db"]) - jmag_p).tolist(),
-            "jacobian_deviation_deg": (np.array(c["lag_deg"]) - jlag_p).tolist(),
-            "dense_hz": dense.tolist(), "linear_db": dmag.tolist(), "linear_lag_deg": dlag.tolist(),
-            "jacobian_db": jmag.tolist(), "jacobian_lag_deg": jlag.tolist(),
-            "max_db_below_bw": float(np.max(np.abs(d_db[below]))) if below.any() else NAN,
-            "max_deg_below_bw": float(np.max(np.abs(d_deg[below]))) if below.any() else NAN,
-            "tol_db": TOL_DB, "tol_deg": TOL_DEG,
-            "within": bool(np.all(np.abs(d_db[below]) <= TOL_DB)
-                           and np.all(np.abs(d_deg[below]) <= TOL_DEG)),
-            "outside_hz": f[below][(np.abs(d_db[below]) > TOL_DB)
-                                   | (np.abs(d_deg[below]) > TOL_DEG)].tolist(),
-        })  # fmt: skip
+        out.append(
+            {
+                "study": c["study"],
+                "controller": c["controller"],
+                "amplitude_N": c["amplitude_N"],
+                "frequencies_hz": f.tolist(),
+                "deviation_db": d_db.tolist(),
+                "deviation_deg": d_deg.tolist(),
+                "jacobian_deviation_db": (np.array(c["magnitude_db"]) - jmag_p).tolist(),
+                "jacobian_deviation_deg": (np.array(c["lag_deg"]) - jlag_p).tolist(),
+                "dense_hz": dense.tolist(),
+                "linear_db": dmag.tolist(),
+                "linear_lag_deg": dlag.tolist(),
+                "jacobian_db": jmag.tolist(),
+                "jacobian_lag_deg": jlag.tolist(),
+                "max_db_below_bw": float(np.max(np.abs(d_db[below]))) if below.any() else NAN,
+                "max_deg_below_bw": float(np.max(np.abs(d_deg[below]))) if below.any() else NAN,
+                "tol_db": TOL_DB,
+                "tol_deg": TOL_DEG,
+                "within": bool(
+                    np.all(np.abs(d_db[below]) <= TOL_DB)
+                    and np.all(np.abs(d_deg[below]) <= TOL_DEG)
+                ),
+                "outside_hz": f[below][
+                    (np.abs(d_db[below]) > TOL_DB) | (np.abs(d_deg[below]) > TOL_DEG)
+                ].tolist(),
+            }
+        )
     return out
 
 
@@ -205,9 +261,16 @@ def cyclic_runs(path: Path, ctx: Context) -> list[dict[str, Any]]:
         if case is None or r.study in fr or case.reference_kind not in CYCLIC_KINDS:
             continue
         blocks = blocks_of(case.reference_kind, case.reference)
-        row: dict[str, Any] = {"study": r.study, "run_id": r.run_id, "label": r.label,
-                               "controller": case.controller_kind, "status": r.status,
-                               "reference": case.reference_kind, "cycles": [], "summary": {}}  # fmt: skip
+        row: dict[str, Any] = {
+            "study": r.study,
+            "run_id": r.run_id,
+            "label": r.label,
+            "controller": case.controller_kind,
+            "status": r.status,
+            "reference": case.reference_kind,
+            "cycles": [],
+            "summary": {},
+        }
         try:
             tr = store.read_trajectory(path, r.run_id)
         except store.ResultsError:
@@ -257,33 +320,50 @@ def format_frequency(payload: dict[str, Any]) -> str:
     """Plain-text tables: bandwidths per curve, cross-checks, cyclic summaries."""
     lines = []
     if payload["curves"]:
-        lines.append("frequency response (-3 dB bandwidth, 45/90 deg lag frequencies [Hz]; "
-                     "'-': not reached in range)")  # fmt: skip
-        lines.append(f"{'study':10} {'ctl':5} {'point':14} {'amp N':>7} {'bw':>6} {'f45':>6} "
-                     f"{'f90':>6} {'peak dB':>8} {'failed':>6}")  # fmt: skip
+        lines.append(
+            "frequency response (-3 dB bandwidth, 45/90 deg lag frequencies [Hz]; "
+            "'-': not reached in range)"
+        )
+        lines.append(
+            f"{'study':10} {'ctl':5} {'point':14} {'amp N':>7} {'bw':>6} {'f45':>6} "
+            f"{'f90':>6} {'peak dB':>8} {'failed':>6}"
+        )
         for c in payload["curves"]:
-            lines.append(f"{c['study']:10} {c['controller']:5} {c['point']:14} "
-                         f"{c['amplitude_N']:7.0f} {_hz(c['bandwidth_hz']):>6} "
-                         f"{_hz(c['f45_hz']):>6} {_hz(c['f90_hz']):>6} "
-                         f"{c['peak_db'] if c['peak_db'] is not None else float('nan'):8.2f} "
-                         f"{c['failed']:6d}")  # fmt: skip
+            lines.append(
+                f"{c['study']:10} {c['controller']:5} {c['point']:14} "
+                f"{c['amplitude_N']:7.0f} {_hz(c['bandwidth_hz']):>6} "
+                f"{_hz(c['f45_hz']):>6} {_hz(c['f90_hz']):>6} "
+                f"{c['peak_db'] if c['peak_db'] is not None else float('nan'):8.2f} "
+                f"{c['failed']:6d}"
+            )
     for x in payload["cross_checks"]:
         lines.append("")
-        lines.append(f"cross-check {x['controller']} at {x['amplitude_N']:g} N vs python-control "
-                     f"quasi-linear loop (tolerance {x['tol_db']} dB, {x['tol_deg']} deg below "
-                     f"the bandwidth): max {x['max_db_below_bw']:.3f} dB, "
-                     f"{x['max_deg_below_bw']:.2f} deg; "
-                     f"{'within' if x['within'] else 'outside at ' + str(x['outside_hz'])}")  # fmt: skip
-        for f, a, b, ja, jb in zip(x["frequencies_hz"], x["deviation_db"], x["deviation_deg"],
-                                   x["jacobian_deviation_db"], x["jacobian_deviation_deg"],
-                                   strict=True):  # fmt: skip
-            lines.append(f"  {f:7.2f} Hz  {a:+7.3f} dB {b:+7.2f} deg   (plain Jacobian loop "
-                         f"{ja:+7.3f} dB {jb:+7.2f} deg)")  # fmt: skip
+        lines.append(
+            f"cross-check {x['controller']} at {x['amplitude_N']:g} N vs python-control "
+            f"quasi-linear loop (tolerance {x['tol_db']} dB, {x['tol_deg']} deg below "
+            f"the bandwidth): max {x['max_db_below_bw']:.3f} dB, "
+            f"{x['max_deg_below_bw']:.2f} deg; "
+            f"{'within' if x['within'] else 'outside at ' + str(x['outside_hz'])}"
+        )
+        for f, a, b, ja, jb in zip(
+            x["frequencies_hz"],
+            x["deviation_db"],
+            x["deviation_deg"],
+            x["jacobian_deviation_db"],
+            x["jacobian_deviation_deg"],
+            strict=True,
+        ):
+            lines.append(
+                f"  {f:7.2f} Hz  {a:+7.3f} dB {b:+7.2f} deg   (plain Jacobian loop "
+                f"{ja:+7.3f} dB {jb:+7.2f} deg)"
+            )
     if payload["cyclic"]:
         lines.append("")
         lines.append("cyclic runs (over the settled cycles)")
-        lines.append(f"{'label':18} {'amp err %':>9} {'mean err N':>10} {'lag deg':>8} "
-                     f"{'lag ms':>7} {'peak %':>7} {'valley %':>8} {'THD %':>6} {'to settle':>9}")  # fmt: skip
+        lines.append(
+            f"{'label':18} {'amp err %':>9} {'mean err N':>10} {'lag deg':>8} "
+            f"{'lag ms':>7} {'peak %':>7} {'valley %':>8} {'THD %':>6} {'to settle':>9}"
+        )
         for r in payload["cyclic"]:
             s = r["summary"]
 
@@ -291,9 +371,11 @@ def format_frequency(payload: dict[str, Any]) -> str:
                 v = s.get(k)
                 return "-" if v is None or not math.isfinite(v) else format(v, fmt)
 
-            lines.append(f"{r['label'][:18]:18} {g('amplitude_error_pct', '+.2f'):>9} "
-                         f"{g('mean_error_N', '+.1f'):>10} {g('phase_lag_deg', '.2f'):>8} "
-                         f"{g('phase_lag_ms', '.2f'):>7} {g('peak_error_pct', '+.2f'):>7} "
-                         f"{g('valley_error_pct', '+.2f'):>8} {g('thd_pct', '.2f'):>6} "
-                         f"{g('cycles_to_settle', '.0f'):>9}")  # fmt: skip
+            lines.append(
+                f"{r['label'][:18]:18} {g('amplitude_error_pct', '+.2f'):>9} "
+                f"{g('mean_error_N', '+.1f'):>10} {g('phase_lag_deg', '.2f'):>8} "
+                f"{g('phase_lag_ms', '.2f'):>7} {g('peak_error_pct', '+.2f'):>7} "
+                f"{g('valley_error_pct', '+.2f'):>8} {g('thd_pct', '.2f'):>6} "
+                f"{g('cycles_to_settle', '.0f'):>9}"
+            )
     return "\n".join(lines)

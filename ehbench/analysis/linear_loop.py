@@ -81,8 +81,9 @@ def flow_gain_factor(drop_on: float, drop_off: float, i_op: float, amp: float) -
     return _describing_gain(flow, i_op, amp) / math.sqrt(drop_on)
 
 
-def plant_ss(case: Any, F_op: float, c_extra: float = 0.0,
-             flow_factor: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+def plant_ss(
+    case: Any, F_op: float, c_extra: float = 0.0, flow_factor: float = 1.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Continuous (A, B, C) of the linearised plant with the rig's spool lag, from the net
     current [A] to the outputs (x_p [m], p_b [Pa], p_t [Pa], F [N], v_p [m/s]).
     ``c_extra`` [N s/m] adds damping on the piston (friction), ``flow_factor`` multiplies
@@ -122,8 +123,9 @@ def _zoh(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarra
     return E[:n, :n], E[:n, n:]
 
 
-def _discrete_plant(case: Any, F_op: float, c_extra: float,
-                    flow_factor: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+def _discrete_plant(
+    case: Any, F_op: float, c_extra: float, flow_factor: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     A, B, C = plant_ss(case, F_op, c_extra, flow_factor)
     Ad, Bd = _zoh(A, B, case.sim.Ts)
     delay = case.sim.delay
@@ -158,8 +160,9 @@ def closed_loop(case: Any, F_op: float, c_extra: float = 0.0, flow_factor: float
     return _control().ss(*closed_loop_matrices(case, F_op, c_extra, flow_factor), case.sim.Ts)
 
 
-def closed_loop_matrices(case: Any, F_op: float, c_extra: float = 0.0,
-                         flow_factor: float = 1.0) -> tuple[np.ndarray, ...]:  # fmt: skip
+def closed_loop_matrices(
+    case: Any, F_op: float, c_extra: float = 0.0, flow_factor: float = 1.0
+) -> tuple[np.ndarray, ...]:
     """(A, B, C, D) of :func:`closed_loop`."""
     Ap, Bp, Cp = _discrete_plant(case, F_op, c_extra, flow_factor)
     n, Ts = Ap.shape[0], case.sim.Ts
@@ -172,8 +175,8 @@ def closed_loop_matrices(case: Any, F_op: float, c_extra: float = 0.0,
         Cu = np.hstack([-Dc @ cF[None, :], Cc])
         Du = Dc
     elif case.controller_kind == "lsfi":
-        from ehbench.control.lsfi import design  # noqa: PLC0415
         from ehbench.control import DesignContext  # noqa: PLC0415
+        from ehbench.control.lsfi import design  # noqa: PLC0415
 
         _, K = design(case.controller, DesignContext(reference=case.reference, Ts=Ts))
         al = math.exp(-2.0 * math.pi * case.rig.sensors.f_lvdt * Ts)
@@ -214,8 +217,9 @@ def _response(mats: tuple[np.ndarray, ...], f: float, Ts: float) -> np.ndarray:
     return (C @ np.linalg.solve(z * np.eye(A.shape[0]) - A, B) + D).ravel()
 
 
-def quasi_linear(case: Any, F_op: float, f: float, amplitude: float | None,
-                 iterations: int = DF_ITERATIONS) -> tuple[complex, float, float]:  # fmt: skip
+def quasi_linear(
+    case: Any, F_op: float, f: float, amplitude: float | None, iterations: int = DF_ITERATIONS
+) -> tuple[complex, float, float]:
     """The closed-loop F/F_d at f [Hz], with the friction damping and the flow-gain factor
     of the describing functions at the velocity and current amplitudes of that response
     (fixed-point iteration from the Jacobian's own values); (H, c_extra, flow_factor).
@@ -225,26 +229,30 @@ def quasi_linear(case: Any, F_op: float, f: float, amplitude: float | None,
     if amplitude is not None:
         m = case.controller.model
         op = operating_point(m, F_op)
-        drop_on, drop_off = (m.p_S - op.p_b, op.p_b - m.p_R) if op.branch > 0 else (
-            op.p_b - m.p_R, m.p_S - op.p_b)  # fmt: skip
+        drop_on, drop_off = (
+            (m.p_S - op.p_b, op.p_b - m.p_R) if op.branch > 0 else (op.p_b - m.p_R, m.p_S - op.p_b)
+        )
         for _ in range(iterations):
             c_extra = friction_damping(case.rig, amplitude * abs(H[1]))
             factor = flow_gain_factor(drop_on, drop_off, op.i, amplitude * abs(H[2]))
             H = _response(closed_loop_matrices(case, F_op, c_extra, factor), f, Ts)
     # the result of record: python-control's frequency_response of the final loop
-    resp = _control().frequency_response(closed_loop(case, F_op, c_extra, factor),
-                                         [2.0 * np.pi * f])  # fmt: skip
+    resp = _control().frequency_response(
+        closed_loop(case, F_op, c_extra, factor), [2.0 * np.pi * f]
+    )
     return complex(np.asarray(resp.complex).reshape(-1)[0]), c_extra, factor
 
 
-def closed_loop_response(case: Any, F_op: float, freqs: np.ndarray,
-                         amplitude: float | None = None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def closed_loop_response(
+    case: Any, F_op: float, freqs: np.ndarray, amplitude: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Magnitude [dB] and phase lag [deg, positive behind, unwrapped from the lowest
     frequency] of the linear closed loop at ``freqs`` [Hz], by ``control.frequency_response``;
     with ``amplitude`` [N], the quasi-linear loop of :func:`quasi_linear` at that amplitude."""
     if amplitude is None:  # one loop for all frequencies
-        resp = _control().frequency_response(closed_loop(case, F_op),
-                                             2.0 * np.pi * np.asarray(freqs, dtype=float))
+        resp = _control().frequency_response(
+            closed_loop(case, F_op), 2.0 * np.pi * np.asarray(freqs, dtype=float)
+        )
         H = np.asarray(resp.complex)[0].reshape(-1)
     else:
         H = np.array([quasi_linear(case, F_op, float(f), amplitude)[0] for f in freqs])

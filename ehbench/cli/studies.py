@@ -192,8 +192,10 @@ def analyse(
     analyses = analyse_file(results, study or [], metric or [])
     periodic = store_analysis(results) if not (study or metric) else None
     if not analyses and periodic is None:
-        fail(f"{results}: no sampled (monte_carlo, sensitivity), frequency-response or sine "
-             f"study to analyse")
+        fail(
+            f"{results}: no sampled (monte_carlo, sensitivity), frequency-response or sine "
+            f"study to analyse"
+        )
     if as_json:
         doc: Any = [a.to_json() for a in analyses]
         typer.echo(json.dumps(doc if periodic is None else

@@ -40,25 +40,45 @@ def bode_figure(payload: dict[str, Any], study: str) -> Any:
     curves = [c for c in payload["curves"] if c["study"] == study and c["point"] == "nominal"]
     ctls = list(dict.fromkeys(c["controller"] for c in curves))
     checks = {x["controller"]: x for x in payload["cross_checks"] if x["study"] == study}
-    fig, axes = plt.subplots(2, len(ctls), figsize=(4.2 * len(ctls), 6.0), sharex=True,
-                             squeeze=False)  # fmt: skip
+    fig, axes = plt.subplots(
+        2, len(ctls), figsize=(4.2 * len(ctls), 6.0), sharex=True, squeeze=False
+    )
     for j, ctl in enumerate(ctls):
         am, ap = axes[0, j], axes[1, j]
         mine = sorted([c for c in curves if c["controller"] == ctl], key=lambda c: c["amplitude_N"])
         for k, c in enumerate(mine):
             lab = f"measured, {c['amplitude_N']:g} N"
             mk = MARKERS[k % len(MARKERS)]
-            am.semilogx(c["frequencies_hz"], c["magnitude_db"], mk, color=_colour(ctl),
-                        alpha=1.0 - 0.45 * k, label=lab, ms=5)  # fmt: skip
-            ap.semilogx(c["frequencies_hz"], c["lag_deg"], mk, color=_colour(ctl),
-                        alpha=1.0 - 0.45 * k, ms=5)  # fmt: skip
+            am.semilogx(
+                c["frequencies_hz"],
+                c["magnitude_db"],
+                mk,
+                color=_colour(ctl),
+                alpha=1.0 - 0.45 * k,
+                label=lab,
+                ms=5,
+            )
+            ap.semilogx(
+                c["frequencies_hz"],
+                c["lag_deg"],
+                mk,
+                color=_colour(ctl),
+                alpha=1.0 - 0.45 * k,
+                ms=5,
+            )
         x = checks.get(ctl)
         if x is not None:
             lab = f"quasi-linear loop, {x['amplitude_N']:g} N (python-control)"
             am.semilogx(x["dense_hz"], x["linear_db"], "-", color="k", lw=1.0, label=lab)
             ap.semilogx(x["dense_hz"], x["linear_lag_deg"], "-", color="k", lw=1.0)
-            am.semilogx(x["dense_hz"], x["jacobian_db"], "--", color="0.5", lw=1.0,
-                        label="plain Jacobian loop")  # fmt: skip
+            am.semilogx(
+                x["dense_hz"],
+                x["jacobian_db"],
+                "--",
+                color="0.5",
+                lw=1.0,
+                label="plain Jacobian loop",
+            )
             ap.semilogx(x["dense_hz"], x["jacobian_lag_deg"], "--", color="0.5", lw=1.0)
         am.axhline(-3.0, color="0.7", lw=0.7, ls=":")
         for lvl in (45.0, 90.0):
@@ -105,8 +125,9 @@ def sensitivity_figure(payload: dict[str, Any], study: str) -> Any:
             pts = sorted(pts)
             fac = [p[0] for p in pts]
             ax.semilogx(fac, [p[1] for p in pts], "-o", color=_colour(ctl), label=f"{ctl} -3 dB")
-            ax.semilogx(fac, [p[2] for p in pts], ":s", color=_colour(ctl), ms=4,
-                        label=f"{ctl} 45 deg")  # fmt: skip
+            ax.semilogx(
+                fac, [p[2] for p in pts], ":s", color=_colour(ctl), ms=4, label=f"{ctl} 45 deg"
+            )
             top = max(p[3] for p in pts)
             for p in pts:
                 if not math.isfinite(p[1]):  # beyond the range: drawn at its top, hollow
@@ -134,15 +155,29 @@ def cycles_figure(runs: list[dict[str, Any]], study: str) -> Any:
         n = list(range(len(rows)))
         c = _colour(r["controller"])
         if first:
-            a1.step(n, [x["peak_cmd_N"] / 1e3 for x in rows], "k-", where="mid", lw=1.0,
-                    label="commanded")  # fmt: skip
+            a1.step(
+                n,
+                [x["peak_cmd_N"] / 1e3 for x in rows],
+                "k-",
+                where="mid",
+                lw=1.0,
+                label="commanded",
+            )
             a1.step(n, [x["valley_cmd_N"] / 1e3 for x in rows], "k-", where="mid", lw=1.0)
             first = False
-        a1.plot(n, [x["peak_N"] / 1e3 for x in rows], "o-", color=c, ms=3, lw=0.8,
-                label=r["controller"])  # fmt: skip
+        a1.plot(
+            n, [x["peak_N"] / 1e3 for x in rows], "o-", color=c, ms=3, lw=0.8, label=r["controller"]
+        )
         a1.plot(n, [x["valley_N"] / 1e3 for x in rows], "v-", color=c, ms=3, lw=0.8)
-        a2.plot(n, [x["amplitude_error_pct"] for x in rows], "o-", color=c, ms=3, lw=0.8,
-                label=r["controller"])  # fmt: skip
+        a2.plot(
+            n,
+            [x["amplitude_error_pct"] for x in rows],
+            "o-",
+            color=c,
+            ms=3,
+            lw=0.8,
+            label=r["controller"],
+        )
         a3.plot(n, [x["phase_lag_deg"] for x in rows], "o-", color=c, ms=3, lw=0.8)
         unsettled = [k for k, x in enumerate(rows) if x["settled"] < 0.5]
         for k in unsettled:
@@ -165,51 +200,113 @@ def tables_of(payload: dict[str, Any]) -> list[Table]:
     out = []
     if payload["curves"]:
         rows = tuple(
-            (c["study"], c["controller"], c["point"], _num(c["amplitude_N"], ".0f"),
-             _num(c["bandwidth_hz"], ".1f"), _num(c["f45_hz"], ".1f"), _num(c["f90_hz"], ".1f"),
-             _num(c["peak_db"], ".2f"), _num(c["peak_hz"], ".1f"), str(c["failed"]))
+            (
+                c["study"],
+                c["controller"],
+                c["point"],
+                _num(c["amplitude_N"], ".0f"),
+                _num(c["bandwidth_hz"], ".1f"),
+                _num(c["f45_hz"], ".1f"),
+                _num(c["f90_hz"], ".1f"),
+                _num(c["peak_db"], ".2f"),
+                _num(c["peak_hz"], ".1f"),
+                str(c["failed"]),
+            )
             for c in payload["curves"]
-        )  # fmt: skip
-        out.append(Table(
-            "Frequency response: -3 dB bandwidth and 45 / 90 deg lag frequencies ('-': not "
-            "reached in the range; failed: points whose run did not finish)",
-            ("study", "controller", "point", "amplitude [N]", "-3 dB [Hz]", "45 deg [Hz]",
-             "90 deg [Hz]", "peak [dB]", "at [Hz]", "failed"), rows))  # fmt: skip
+        )
+        out.append(
+            Table(
+                "Frequency response: -3 dB bandwidth and 45 / 90 deg lag frequencies ('-': not "
+                "reached in the range; failed: points whose run did not finish)",
+                (
+                    "study",
+                    "controller",
+                    "point",
+                    "amplitude [N]",
+                    "-3 dB [Hz]",
+                    "45 deg [Hz]",
+                    "90 deg [Hz]",
+                    "peak [dB]",
+                    "at [Hz]",
+                    "failed",
+                ),
+                rows,
+            )
+        )
     for x in payload["cross_checks"]:
         rows = tuple(
             (_num(f, ".2f"), _num(a, "+.3f"), _num(b, "+.2f"), _num(ja, "+.3f"), _num(jb, "+.2f"))
-            for f, a, b, ja, jb in zip(x["frequencies_hz"], x["deviation_db"],
-                                       x["deviation_deg"], x["jacobian_deviation_db"],
-                                       x["jacobian_deviation_deg"], strict=True)
-        )  # fmt: skip
-        verdict = "within" if x["within"] else f"outside at {', '.join(f'{v:.1f}' for v in x['outside_hz'])} Hz"
-        out.append(Table(
-            f"Cross-check {x['controller'].upper()} at {x['amplitude_N']:g} N, measured minus "
-            f"python-control (tolerance {x['tol_db']} dB, {x['tol_deg']} deg below the "
-            f"bandwidth): max {x['max_db_below_bw']:.3f} dB, {x['max_deg_below_bw']:.2f} deg, "
-            f"{verdict}",
-            ("f [Hz]", "quasi-linear dB", "quasi-linear deg", "Jacobian dB", "Jacobian deg"),
-            rows))  # fmt: skip
+            for f, a, b, ja, jb in zip(
+                x["frequencies_hz"],
+                x["deviation_db"],
+                x["deviation_deg"],
+                x["jacobian_deviation_db"],
+                x["jacobian_deviation_deg"],
+                strict=True,
+            )
+        )
+        verdict = (
+            "within"
+            if x["within"]
+            else f"outside at {', '.join(f'{v:.1f}' for v in x['outside_hz'])} Hz"
+        )
+        out.append(
+            Table(
+                f"Cross-check {x['controller'].upper()} at {x['amplitude_N']:g} N, measured minus "
+                f"python-control (tolerance {x['tol_db']} dB, {x['tol_deg']} deg below the "
+                f"bandwidth): max {x['max_db_below_bw']:.3f} dB, {x['max_deg_below_bw']:.2f} deg, "
+                f"{verdict}",
+                ("f [Hz]", "quasi-linear dB", "quasi-linear deg", "Jacobian dB", "Jacobian deg"),
+                rows,
+            )
+        )
     if payload["cyclic"]:
-        keys = ("amplitude_error_pct", "mean_error_N", "phase_lag_deg", "phase_lag_ms",
-                "peak_error_pct", "valley_error_pct", "thd_pct", "cycles_to_settle",
-                "settled_cycles")  # fmt: skip
+        keys = (
+            "amplitude_error_pct",
+            "mean_error_N",
+            "phase_lag_deg",
+            "phase_lag_ms",
+            "peak_error_pct",
+            "valley_error_pct",
+            "thd_pct",
+            "cycles_to_settle",
+            "settled_cycles",
+        )
         fmts = ("+.2f", "+.1f", ".2f", ".2f", "+.2f", "+.2f", ".2f", ".0f", ".0f")
         rows = tuple(
-            (r["label"], r["status"], *(_num(_f(r["summary"].get(k)), f) for k, f in zip(keys, fmts, strict=True)))
+            (
+                r["label"],
+                r["status"],
+                *(_num(_f(r["summary"].get(k)), f) for k, f in zip(keys, fmts, strict=True)),
+            )
             for r in payload["cyclic"]
-        )  # fmt: skip
-        out.append(Table(
-            "Cyclic runs, over the settled cycles (docs/metrics.md, Cyclic metrics; "
-            "cycles to settle '-': the amplitude error never stays within 1 %)",
-            ("case", "status", "amplitude error [%]", "mean error [N]", "lag [deg]", "lag [ms]",
-             "peak error [%]", "valley error [%]", "THD [%]", "cycles to settle",
-             "settled cycles"), rows))  # fmt: skip
+        )
+        out.append(
+            Table(
+                "Cyclic runs, over the settled cycles (docs/metrics.md, Cyclic metrics; "
+                "cycles to settle '-': the amplitude error never stays within 1 %)",
+                (
+                    "case",
+                    "status",
+                    "amplitude error [%]",
+                    "mean error [N]",
+                    "lag [deg]",
+                    "lag [ms]",
+                    "peak error [%]",
+                    "valley error [%]",
+                    "THD [%]",
+                    "cycles to settle",
+                    "settled cycles",
+                ),
+                rows,
+            )
+        )
     return out
 
 
-def periodic_report(f: Any, out_dir: Path,
-                    say: Callable[[str], None]) -> tuple[list[Drawn], list[Table], list[str]]:  # fmt: skip
+def periodic_report(
+    f: Any, out_dir: Path, say: Callable[[str], None]
+) -> tuple[list[Drawn], list[Table], list[str]]:
     """Figures, tables and notes of the stored frequency-response analysis (none if the
     file has no ``/frequency_response``)."""
     payload = read_frequency(f)
@@ -220,29 +317,57 @@ def periodic_report(f: Any, out_dir: Path,
     for study in studies:
         if any(c["point"] == "nominal" for c in payload["curves"] if c["study"] == study):
             say(f"drawing the Bode figure of {study}")
-            notes = [f"{c['controller']}, {c['amplitude_N']:g} N: -3 dB {_num(c['bandwidth_hz'], '.1f')} Hz, "
-                     f"45 deg {_num(c['f45_hz'], '.1f')} Hz, 90 deg {_num(c['f90_hz'], '.1f')} Hz"
-                     for c in payload["curves"] if c["study"] == study and c["point"] == "nominal"]  # fmt: skip
-            drawn.append(save(bode_figure(payload, study), out_dir, f"bode_{study}",
-                              f"Bode: study {study}", "Magnitude and lag of the force against "
-                              "the commanded sine, measured (markers, per amplitude) and the "
-                              "python-control quasi-linear loop at the small amplitude (line; "
-                              "dashed: the plain Jacobian loop), per controller.", notes))  # fmt: skip
+            notes = [
+                f"{c['controller']}, {c['amplitude_N']:g} N: "
+                f"-3 dB {_num(c['bandwidth_hz'], '.1f')} Hz, "
+                f"45 deg {_num(c['f45_hz'], '.1f')} Hz, 90 deg {_num(c['f90_hz'], '.1f')} Hz"
+                for c in payload["curves"]
+                if c["study"] == study and c["point"] == "nominal"
+            ]
+            drawn.append(
+                save(
+                    bode_figure(payload, study),
+                    out_dir,
+                    f"bode_{study}",
+                    f"Bode: study {study}",
+                    "Magnitude and lag of the force against "
+                    "the commanded sine, measured (markers, per amplitude) and the "
+                    "python-control quasi-linear loop at the small amplitude (line; "
+                    "dashed: the plain Jacobian loop), per controller.",
+                    notes,
+                )
+            )
         if any(c["point"] != "nominal" for c in payload["curves"] if c["study"] == study):
             say(f"drawing the bandwidth sensitivity of {study}")
-            drawn.append(save(sensitivity_figure(payload, study), out_dir, f"bandwidth_{study}",
-                              f"Bandwidth under mismatch: study {study}", "The -3 dB bandwidth "
-                              "(solid) and the 45 deg lag frequency (dotted) against the factor "
-                              "on the controller's belief, one key at a time.", []))  # fmt: skip
+            drawn.append(
+                save(
+                    sensitivity_figure(payload, study),
+                    out_dir,
+                    f"bandwidth_{study}",
+                    f"Bandwidth under mismatch: study {study}",
+                    "The -3 dB bandwidth "
+                    "(solid) and the 45 deg lag frequency (dotted) against the factor "
+                    "on the controller's belief, one key at a time.",
+                    [],
+                )
+            )
     by_study: dict[str, list] = {}
     for r in payload["cyclic"]:
         by_study.setdefault(r["study"], []).append(r)
     for study, runs in by_study.items():
         say(f"drawing the per-cycle figure of {study}")
         kind = runs[0]["reference"]
-        drawn.append(save(cycles_figure(runs, study), out_dir, f"cycles_{study}",
-                          f"Per cycle: study {study} ({kind})", "Peaks and valleys of the force "
-                          "against the commanded ones, and the amplitude error and lag of the "
-                          "fundamental, cycle by cycle.", []))  # fmt: skip
+        drawn.append(
+            save(
+                cycles_figure(runs, study),
+                out_dir,
+                f"cycles_{study}",
+                f"Per cycle: study {study} ({kind})",
+                "Peaks and valleys of the force "
+                "against the commanded ones, and the amplitude error and lag of the "
+                "fundamental, cycle by cycle.",
+                [],
+            )
+        )
     plt.close("all")
     return drawn, tables_of(payload), []

@@ -41,15 +41,37 @@ MIN_SAMPLES_PER_CYCLE = 10  #: a sine needs at least this many samples per cycle
 CYCLIC_KINDS = ("sine", "sine_blocks")  #: reference kinds scored cycle by cycle
 
 CYCLE_KEYS = (
-    "block", "cycle", "t_start", "amplitude_N", "peak_cmd_N", "peak_N", "valley_cmd_N",
-    "valley_N", "peak_error_N", "valley_error_N", "peak_error_pct", "valley_error_pct",
-    "mean_error_N", "amplitude_ratio", "amplitude_error_pct", "phase_lag_deg", "phase_lag_ms",
-    "thd_pct", "settled",
-)  # fmt: skip
+    "block",
+    "cycle",
+    "t_start",
+    "amplitude_N",
+    "peak_cmd_N",
+    "peak_N",
+    "valley_cmd_N",
+    "valley_N",
+    "peak_error_N",
+    "valley_error_N",
+    "peak_error_pct",
+    "valley_error_pct",
+    "mean_error_N",
+    "amplitude_ratio",
+    "amplitude_error_pct",
+    "phase_lag_deg",
+    "phase_lag_ms",
+    "thd_pct",
+    "settled",
+)
 SUMMARY_KEYS = (
-    "amplitude_error_pct", "mean_error_N", "phase_lag_deg", "phase_lag_ms", "peak_error_pct",
-    "valley_error_pct", "thd_pct", "cycles_to_settle", "settled_cycles",
-)  # fmt: skip
+    "amplitude_error_pct",
+    "mean_error_N",
+    "phase_lag_deg",
+    "phase_lag_ms",
+    "peak_error_pct",
+    "valley_error_pct",
+    "thd_pct",
+    "cycles_to_settle",
+    "settled_cycles",
+)
 
 NAN = float("nan")
 
@@ -66,8 +88,9 @@ class Block:
     n_cycles: int | None
 
 
-def settling_window(frequency: float, settle_s: float = SETTLE_S,
-                    settle_cycles: float = SETTLE_CYCLES) -> float:  # fmt: skip
+def settling_window(
+    frequency: float, settle_s: float = SETTLE_S, settle_cycles: float = SETTLE_CYCLES
+) -> float:
     """Settling window [s] after the start of a block: max(settle_s, settle_cycles / f)."""
     return max(settle_s, settle_cycles / frequency)
 
@@ -117,8 +140,9 @@ def _wrap_deg(x: float) -> float:
     return float(-((-x + 180.0) % 360.0 - 180.0))
 
 
-def response_of(t: np.ndarray, F: np.ndarray, F_d: np.ndarray, frequency: float,
-                n_harm: int) -> dict[str, float]:  # fmt: skip
+def response_of(
+    t: np.ndarray, F: np.ndarray, F_d: np.ndarray, frequency: float, n_harm: int
+) -> dict[str, float]:
     """Fundamental of F against F_d over the given samples: ratio, lag [deg, ms], mean error
     [N] and THD of F [%] (one least-squares fit of each, module docstring)."""
     XF = fit_harmonics(t, F, frequency, n_harm)
@@ -142,9 +166,14 @@ def _valid(t: np.ndarray, F: np.ndarray, F_d: np.ndarray) -> tuple[np.ndarray, .
     return t[:n], F[:n], F_d[:n]
 
 
-def cycle_table(t: np.ndarray, F: np.ndarray, F_d: np.ndarray, blocks: tuple[Block, ...],
-                settle_s: float = SETTLE_S,
-                settle_cycles: float = SETTLE_CYCLES) -> list[dict[str, float]]:  # fmt: skip
+def cycle_table(
+    t: np.ndarray,
+    F: np.ndarray,
+    F_d: np.ndarray,
+    blocks: tuple[Block, ...],
+    settle_s: float = SETTLE_S,
+    settle_cycles: float = SETTLE_CYCLES,
+) -> list[dict[str, float]]:
     """One row per whole cycle in the data (keys `CYCLE_KEYS`), block by block."""
     t, F, F_d = _valid(t, F, F_d)
     if t.size < 2:
@@ -168,17 +197,29 @@ def cycle_table(t: np.ndarray, F: np.ndarray, F_d: np.ndarray, blocks: tuple[Blo
             pk_c, vl_c = float(Dc.max()), float(Dc.min())
             pk, vl = float(Fc.max()), float(Fc.min())
             amp = blk.amplitude
-            rows.append({
-                "block": float(b), "cycle": float(k), "t_start": ts, "amplitude_N": amp,
-                "peak_cmd_N": pk_c, "peak_N": pk, "valley_cmd_N": vl_c, "valley_N": vl,
-                "peak_error_N": pk - pk_c, "valley_error_N": vl - vl_c,
-                "peak_error_pct": 100.0 * (pk - pk_c) / amp if amp > 0 else NAN,
-                "valley_error_pct": 100.0 * (vl - vl_c) / amp if amp > 0 else NAN,
-                "mean_error_N": r["mean_error_N"], "amplitude_ratio": r["amplitude_ratio"],
-                "amplitude_error_pct": 100.0 * (r["amplitude_ratio"] - 1.0),
-                "phase_lag_deg": r["phase_lag_deg"], "phase_lag_ms": r["phase_lag_ms"],
-                "thd_pct": r["thd_pct"], "settled": float(ts - blk.t_start >= settle - eps),
-            })  # fmt: skip
+            rows.append(
+                {
+                    "block": float(b),
+                    "cycle": float(k),
+                    "t_start": ts,
+                    "amplitude_N": amp,
+                    "peak_cmd_N": pk_c,
+                    "peak_N": pk,
+                    "valley_cmd_N": vl_c,
+                    "valley_N": vl,
+                    "peak_error_N": pk - pk_c,
+                    "valley_error_N": vl - vl_c,
+                    "peak_error_pct": 100.0 * (pk - pk_c) / amp if amp > 0 else NAN,
+                    "valley_error_pct": 100.0 * (vl - vl_c) / amp if amp > 0 else NAN,
+                    "mean_error_N": r["mean_error_N"],
+                    "amplitude_ratio": r["amplitude_ratio"],
+                    "amplitude_error_pct": 100.0 * (r["amplitude_ratio"] - 1.0),
+                    "phase_lag_deg": r["phase_lag_deg"],
+                    "phase_lag_ms": r["phase_lag_ms"],
+                    "thd_pct": r["thd_pct"],
+                    "settled": float(ts - blk.t_start >= settle - eps),
+                }
+            )
             k += 1
     return rows
 
@@ -192,8 +233,13 @@ def _cycles_to_settle(errors: np.ndarray) -> float:
     return NAN if last == errors.size - 1 else float(last + 1)
 
 
-def cyclic_summary(t: np.ndarray, F: np.ndarray, F_d: np.ndarray, blocks: tuple[Block, ...],
-                   rows: list[dict[str, float]] | None = None) -> dict[str, float]:  # fmt: skip
+def cyclic_summary(
+    t: np.ndarray,
+    F: np.ndarray,
+    F_d: np.ndarray,
+    blocks: tuple[Block, ...],
+    rows: list[dict[str, float]] | None = None,
+) -> dict[str, float]:
     """Run summaries over the settled cycles (keys `SUMMARY_KEYS`; NaN where there are no
     settled cycles). ``rows`` is :func:`cycle_table` of the same data when already known."""
     rows = cycle_table(t, F, F_d, blocks) if rows is None else rows
@@ -202,8 +248,14 @@ def cyclic_summary(t: np.ndarray, F: np.ndarray, F_d: np.ndarray, blocks: tuple[
     out["settled_cycles"] = float(len(settled))
     if not settled:
         return out
-    for key in ("amplitude_error_pct", "mean_error_N", "phase_lag_deg", "phase_lag_ms",
-                "peak_error_pct", "valley_error_pct"):  # fmt: skip
+    for key in (
+        "amplitude_error_pct",
+        "mean_error_N",
+        "phase_lag_deg",
+        "phase_lag_ms",
+        "peak_error_pct",
+        "valley_error_pct",
+    ):
         out[key] = float(np.mean([r[key] for r in settled]))
     t, F, F_d = _valid(t, F, F_d)
     dt = float(t[1] - t[0])
@@ -226,25 +278,41 @@ def cyclic_summary(t: np.ndarray, F: np.ndarray, F_d: np.ndarray, blocks: tuple[
     return out
 
 
-def settled_response(t: np.ndarray, F: np.ndarray, F_d: np.ndarray, block: Block,
-                     settle_s: float = SETTLE_S,
-                     settle_cycles: float = SETTLE_CYCLES) -> dict[str, float]:  # fmt: skip
+def settled_response(
+    t: np.ndarray,
+    F: np.ndarray,
+    F_d: np.ndarray,
+    block: Block,
+    settle_s: float = SETTLE_S,
+    settle_cycles: float = SETTLE_CYCLES,
+) -> dict[str, float]:
     """The response of one block over all its settled whole cycles at once (one fit): what a
     frequency-response point reports (:func:`response_of` keys and ``cycles``)."""
     t, F, F_d = _valid(t, F, F_d)
     dt = float(t[1] - t[0])
     eps = 1e-6 * dt
     period = 1.0 / block.frequency
-    start = block.t_start + math.ceil(
-        settling_window(block.frequency, settle_s, settle_cycles) / period - 1e-9
-    ) * period
+    start = (
+        block.t_start
+        + math.ceil(settling_window(block.frequency, settle_s, settle_cycles) / period - 1e-9)
+        * period
+    )
     n = int(math.floor((t[-1] + dt - start) / period + 1e-9))
     if block.n_cycles is not None:
         n = min(n, block.n_cycles - int(round((start - block.t_start) / period)))
     if n < 1:
-        return {**dict.fromkeys(("amplitude_ratio", "phase_lag_deg", "phase_lag_ms",
-                                 "mean_error_N", "thd_pct"), NAN), "cycles": 0.0}  # fmt: skip
+        return {
+            **dict.fromkeys(
+                ("amplitude_ratio", "phase_lag_deg", "phase_lag_ms", "mean_error_N", "thd_pct"), NAN
+            ),
+            "cycles": 0.0,
+        }
     sel = (t >= start - eps) & (t < start + n * period - eps)
-    r = response_of(t[sel] - block.t_start, F[sel], F_d[sel], block.frequency,
-                    harmonics_below_nyquist(block.frequency, dt))  # fmt: skip
+    r = response_of(
+        t[sel] - block.t_start,
+        F[sel],
+        F_d[sel],
+        block.frequency,
+        harmonics_below_nyquist(block.frequency, dt),
+    )
     return {**r, "cycles": float(n)}

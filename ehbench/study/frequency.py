@@ -48,8 +48,18 @@ from ehbench.study.spec import (
 )
 
 KIND = "frequency_response"
-KEYS = ("kind", "description", "controllers", "frequencies", "amplitudes", "mean", "settle",
-        "settle_cycles", "cycles", "mismatch")  # fmt: skip
+KEYS = (
+    "kind",
+    "description",
+    "controllers",
+    "frequencies",
+    "amplitudes",
+    "mean",
+    "settle",
+    "settle_cycles",
+    "cycles",
+    "mismatch",
+)
 DEFAULT_FREQUENCIES = {"from": 1.0, "to": 100.0, "n": 13}  #: log-spaced, Hz
 DEFAULT_CYCLES = 3
 
@@ -80,8 +90,12 @@ class FrequencyDesign:
         out = [(tuple(1.0 for _ in keys), "nominal")]
         for j, (key, factors) in enumerate(self.mismatch):
             for fac in factors:
-                out.append((tuple(fac if i == j else 1.0 for i in range(len(keys))),
-                            f"{key.rsplit('.', 1)[-1]} x{fac:g}"))  # fmt: skip
+                out.append(
+                    (
+                        tuple(fac if i == j else 1.0 for i in range(len(keys))),
+                        f"{key.rsplit('.', 1)[-1]} x{fac:g}",
+                    )
+                )
         return out
 
 
@@ -131,12 +145,16 @@ def check_frequency(path: str, f: float, Ts: float) -> str | None:
     at or above the Nyquist frequency, or fewer than MIN_SAMPLES_PER_CYCLE samples a cycle."""
     nyquist, loop = 0.5 / Ts, f"the {1e-3 / Ts:g} kHz loop (sim.Ts = {Ts * 1e3:g} ms)"
     if f >= nyquist:
-        return (f"{path}: {f:g} Hz is at or above the Nyquist frequency {nyquist:g} Hz of "
-                f"{loop}, expected < {nyquist:g} Hz")  # fmt: skip
+        return (
+            f"{path}: {f:g} Hz is at or above the Nyquist frequency {nyquist:g} Hz of "
+            f"{loop}, expected < {nyquist:g} Hz"
+        )
     if 1.0 / (f * Ts) < MIN_SAMPLES_PER_CYCLE - 1e-9:
         fmax = 1.0 / (MIN_SAMPLES_PER_CYCLE * Ts)
-        return (f"{path}: {f:g} Hz has {1.0 / (f * Ts):.3g} samples per cycle in {loop}, "
-                f"expected >= {MIN_SAMPLES_PER_CYCLE} (f <= {fmax:g} Hz)")  # fmt: skip
+        return (
+            f"{path}: {f:g} Hz has {1.0 / (f * Ts):.3g} samples per cycle in {loop}, "
+            f"expected >= {MIN_SAMPLES_PER_CYCLE} (f <= {fmax:g} Hz)"
+        )
     return None
 
 
@@ -152,10 +170,12 @@ def check_periodic(case: Case) -> str | None:
     need = settling_window(ref.frequency) * ref.frequency + 1.0
     for j, n in enumerate(ref.cycles):
         if n < need - 1e-9:
-            return (f"reference.cycles[{j}]: {n} cycles at {ref.frequency:g} Hz "
-                    f"({n / ref.frequency * 1e3:g} ms) are shorter than the settling window "
-                    f"{settling_window(ref.frequency) * 1e3:g} ms plus one cycle, expected "
-                    f">= {math.ceil(need - 1e-9)}")  # fmt: skip
+            return (
+                f"reference.cycles[{j}]: {n} cycles at {ref.frequency:g} Hz "
+                f"({n / ref.frequency * 1e3:g} ms) are shorter than the settling window "
+                f"{settling_window(ref.frequency) * 1e3:g} ms plus one cycle, expected "
+                f">= {math.ceil(need - 1e-9)}"
+            )
     return None
 
 
@@ -172,7 +192,9 @@ def parse_design(spec: Spec, name: str, body: dict[str, Any]) -> FrequencyDesign
         raise spec.error(f"{path}.controllers", f"expected a non-empty list of kinds, got {ctl!r}")
     for j, k in enumerate(ctl):
         if k not in CONTROLLERS:
-            raise spec.error(f"{path}.controllers[{j}]", f"{k!r} is not one of {', '.join(CONTROLLERS)}")
+            raise spec.error(
+                f"{path}.controllers[{j}]", f"{k!r} is not one of {', '.join(CONTROLLERS)}"
+            )
     freqs = _frequencies(spec, f"{path}.frequencies", body.get("frequencies", DEFAULT_FREQUENCIES))
     Ts = spec.base.sim.Ts
     where = "frequencies" if isinstance(body.get("frequencies"), list) else "frequencies.to"
@@ -184,8 +206,11 @@ def parse_design(spec: Spec, name: str, body: dict[str, Any]) -> FrequencyDesign
     if "amplitudes" not in body:
         raise spec.error(f"{path}.amplitudes", "missing (a list of amplitudes, e.g. [80 N, 2 kN])")
     amps = _positive_list(spec, f"{path}.amplitudes", body["amplitudes"], "N")
-    mean = (_quantity(spec, f"{path}.mean", body["mean"], "N") if "mean" in body
-            else float(spec.base.reference.initial_force()))  # fmt: skip
+    mean = (
+        _quantity(spec, f"{path}.mean", body["mean"], "N")
+        if "mean" in body
+        else float(spec.base.reference.initial_force())
+    )
     settle = _quantity(spec, f"{path}.settle", body.get("settle", SETTLE_S), "s")
     if settle < 0:
         raise spec.error(f"{path}.settle", f"{settle!r} is not >= 0 [s]")
@@ -208,8 +233,9 @@ def parse_design(spec: Spec, name: str, body: dict[str, Any]) -> FrequencyDesign
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
                 raise spec.error(f"{kp}[{j}]", f"a factor must be a number > 0, got {v!r}")
         mismatch.append((str(key), tuple(float(v) for v in facs)))
-    return FrequencyDesign(name, tuple(ctl), freqs, amps, mean, settle, float(sc), cycles,
-                           tuple(mismatch))  # fmt: skip
+    return FrequencyDesign(
+        name, tuple(ctl), freqs, amps, mean, settle, float(sc), cycles, tuple(mismatch)
+    )
 
 
 def frequency_count(body: Any) -> int:
@@ -222,9 +248,15 @@ def frequency_count(body: Any) -> int:
     nf = fr.get("n", 13) if isinstance(fr, dict) else len(fr) if isinstance(fr, list) else 0
     amps = body.get("amplitudes", [])
     mm = body.get("mismatch", {})
-    npts = 1 + (sum(len(v) for v in mm.values() if isinstance(v, list)) if isinstance(mm, dict) else 0)
-    sizes = (len(ctl) if isinstance(ctl, list) else 0, nf if isinstance(nf, int) else 0,
-             len(amps) if isinstance(amps, list) else 0, npts)  # fmt: skip
+    npts = 1 + (
+        sum(len(v) for v in mm.values() if isinstance(v, list)) if isinstance(mm, dict) else 0
+    )
+    sizes = (
+        len(ctl) if isinstance(ctl, list) else 0,
+        nf if isinstance(nf, int) else 0,
+        len(amps) if isinstance(amps, list) else 0,
+        npts,
+    )
     return math.prod(sizes)
 
 
@@ -247,8 +279,14 @@ def parse_frequency_group(spec: Spec, name: str, body: dict[str, Any]) -> Group:
         Axis("reference.frequency", tuple(SIValue(r[3]) for r in rows), f"{path}.frequencies"),
         Axis("sim.duration", tuple(SIValue(r[4]) for r in rows), f"{path}.cycles"),
     ]
-    ref = {"kind": "sine", "offset": SIValue(d.mean), "amplitude": SIValue(d.amplitudes[0]),
-           "frequency": SIValue(d.frequencies[0]), "phase": 0.0, "t0": 0.0}  # fmt: skip
+    ref = {
+        "kind": "sine",
+        "offset": SIValue(d.mean),
+        "amplitude": SIValue(d.amplitudes[0]),
+        "frequency": SIValue(d.frequencies[0]),
+        "phase": 0.0,
+        "t0": 0.0,
+    }
     return Group(name, "zip", tuple(axes), (("reference", ref),), body.get("description", ""))
 
 
@@ -257,8 +295,11 @@ def designs_of(spec: Spec) -> list[FrequencyDesign]:
     raw = spec.doc.get("groups")
     if not isinstance(raw, dict):
         return []
-    return [parse_design(spec, n, b) for n, b in raw.items()
-            if isinstance(b, dict) and b.get("kind") == KIND]  # fmt: skip
+    return [
+        parse_design(spec, n, b)
+        for n, b in raw.items()
+        if isinstance(b, dict) and b.get("kind") == KIND
+    ]
 
 
 def spec_from_stored(name: str, text: str, overrides: list[str]) -> Spec:
@@ -266,5 +307,11 @@ def spec_from_stored(name: str, text: str, overrides: list[str]) -> Spec:
     doc = read_yaml(text, name)
     for item in overrides:
         apply_override(doc, *parse_override(item))
-    return Spec(name=name, text=text, doc=doc, base=build_case(doc, label="base"),
-                overrides=tuple(overrides), lines=line_map(text))  # fmt: skip
+    return Spec(
+        name=name,
+        text=text,
+        doc=doc,
+        base=build_case(doc, label="base"),
+        overrides=tuple(overrides),
+        lines=line_map(text),
+    )

@@ -486,3 +486,23 @@
   - good.h5.sum
   message: '{file}: runs: missing'
   exit: 2
+- file: fr_above_nyquist.yaml
+  args:
+  - run
+  - '{file}'
+  - -o
+  - out.h5
+  message: 'groups.response.frequencies[2]: 600 Hz is at or above the Nyquist frequency 500 Hz of the 1 kHz loop (sim.Ts = 1 ms), expected < 500 Hz (line 9)'
+  exit: 2
+- file: sine_few_samples.yaml
+  args:
+  - validate
+  - '{file}'
+  message: 'reference.frequency: 250 Hz has 4 samples per cycle in the 1 kHz loop (sim.Ts = 1 ms), expected >= 10 (f <= 100 Hz) (line 4)'
+  exit: 2
+- file: blocks_short_cycles.yaml
+  args:
+  - run
+  - '{file}'
+  message: 'reference.cycles[1]: 1 cycles at 10 Hz (100 ms) are shorter than the settling window 100 ms plus one cycle, expected >= 2 (line 4)'
+  exit: 2

@@ -83,6 +83,34 @@ SPECS = {
     "model_from_missing_file.yaml": GOOD.replace(
         "k_o: 750 1/s}", "k_o: 750 1/s, model: {from_file: nowhere.model.yaml}}"
     ),
+    # periodic references and the frequency_response kind (docs/spec-format.md)
+    "fr_above_nyquist.yaml": (
+        "name: fr_nyquist\n"
+        "rig: {preset: paper}\n"
+        "controller: {kind: pid}\n"
+        "reference: {kind: sine, offset: 4 kN, amplitude: 200 N, frequency: 10 Hz}\n"
+        "sim: {Ts: 1 ms, duration: 0.5 s}\n"
+        "groups:\n"
+        "  response:\n"
+        "    kind: frequency_response\n"
+        "    frequencies: [10 Hz, 100 Hz, 600 Hz]\n"
+        "    amplitudes: [200 N]\n"
+    ),
+    "sine_few_samples.yaml": (
+        "name: sine_few\n"
+        "rig: {preset: paper}\n"
+        "controller: {kind: nlc}\n"
+        "reference: {kind: sine, offset: 4 kN, amplitude: 3 kN, frequency: 250 Hz}\n"
+        "sim: {Ts: 1 ms, duration: 0.5 s}\n"
+    ),
+    "blocks_short_cycles.yaml": (
+        "name: blocks_short\n"
+        "rig: {preset: paper}\n"
+        "controller: {kind: nlc}\n"
+        "reference: {kind: sine_blocks, offset: 4 kN, amplitudes: [1 kN, 3 kN], "
+        "cycles: [6, 1], frequency: 10 Hz}\n"
+        "sim: {Ts: 1 ms, duration: 1 s}\n"
+    ),
 }
 
 
