@@ -1,0 +1,175 @@
+"""The frequency_response study kind, the bandwidth derivation and the cross-check of the
+measured small-amplitude response against python-control's frequency response of the
+quasi-linear closed loop (ehbench.analysis.linear_loop)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from ehbench.analysis.frequency import TOL_DB, TOL_DEG, crossing, curve_summary
+from ehbench.analysis.linear_loop import (
+    _zoh,
+    closed_loop_response,
+    flow_gain_factor,
+    friction_damping,
+    plant_ss,
+)
+from ehbench.cli import app
+from ehbench.sim.cycles import Block, settled_response
+from ehbench.sim.simulate import simulate
+from ehbench.study.frequency import frequency_count
+from ehbench.study.groups import expand, raw_count
+from ehbench.study.spec import load_spec
+
+control = pytest.importorskip("control")
+
+SPEC = """name: fr
+rig: {preset: paper}
+controller: {kind: pid}
+reference: {kind: sine, offset: 4 kN, amplitude: 200 N, frequency: 10 Hz}
+sim: {Ts: 1 ms, duration: 0.5 s}
+groups:
+  response:
+    kind: frequency_response
+    controllers: [pid]
+    frequencies: [4.6416 Hz, 10 Hz, 21.544 Hz]
+    amplitudes: [200 N]
+    mean: 4 kN
+    cycles: 3
+"""
+
+
+def _spec(tmp_path: Path, text: str = SPEC) -> Path:
+    p = tmp_path / "fr.yaml"
+    p.write_text(text)
+    return p
+
+
+def test_expansion_counts_durations_and_sine_cases(tmp_path):
+    text = SPEC.replace("controllers: [pid]", "controllers: [pid, lsfi]").replace(
+        "cycles: 3", "cycles: 3\n    mismatch: {controller.model.beta_e: [0.5, 2]}"
+    )
+    spec = load_spec(_spec(tmp_path, text))
+    cases = expand(spec)
+    body = spec.doc["groups"]["response"]
+    assert len(cases) == raw_count(body) == frequency_count(body) == 2 * 3 * 1 * 3
+    c = cases[0].case
+    assert c.reference_kind == "sine" and c.reference.offset == 4000.0
+    assert c.reference.amplitude == 200.0 and c.reference.frequency == pytest.approx(4.6416)
+    # settling window max(0.1 s, 1 cycle) + 3 cycles, whole samples
+    assert c.sim.duration == pytest.approx(math.ceil((1 + 3) / 4.6416 / 1e-3) * 1e-3)
+    betas = sorted({sc.case.controller.model.beta_e for sc in cases})
+    assert betas == pytest.approx([425e6, 850e6, 1700e6])
+    assert cases[3].case.controller.model.beta_e == pytest.approx(425e6)  # after the nominal
+
+
+def test_crossings_of_a_first_order_curve():
+    """A first-order lag 1/(1 + j f/fc): 45 deg at fc, -3 dB at fc sqrt(10^0.3 - 1); the
+    log-linear interpolation over 40 points a decade recovers both within 0.2 %."""
+    fc = 17.0
+    f = np.geomspace(1.0, 100.0, 81)
+    H = 1.0 / (1.0 + 1j * f / fc)
+    s = curve_summary(f, 20 * np.log10(np.abs(H)), -np.degrees(np.angle(H)))
+    assert s["f45_hz"] == pytest.approx(fc, rel=2e-3)
+    assert s["bandwidth_hz"] == pytest.approx(fc * math.sqrt(10**0.3 - 1), rel=2e-3)
+    assert math.isnan(s["f90_hz"])  # never reached: NaN
+    assert math.isnan(crossing(f, np.zeros(f.size), -3.0, falling=True))
+
+
+def test_zoh_matches_python_control():
+    A = np.array([[0.0, 1.0], [-400.0, -8.0]])
+    B = np.array([[0.0], [400.0]])
+    Ad, Bd = _zoh(A, B, 1e-3)
+    ref = control.sample_system(control.ss(A, B, np.eye(2), np.zeros((2, 1))), 1e-3, "zoh")
+    np.testing.assert_allclose(Ad, ref.A, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(Bd, ref.B, rtol=1e-12, atol=1e-14)
+
+
+def test_describing_functions_limits():
+    f = flow_gain_factor(4.0, 16.0, 0.0, 1.0)  # a sine about 0: the mean slope (2 + 4)/2 / 2
+    assert f == pytest.approx(1.5, rel=1e-3)
+    assert flow_gain_factor(4.0, 16.0, 1.0, 0.5) == pytest.approx(1.0)  # never crosses zero
+    from ehbench.rig.presets import PRESETS
+
+    rig = PRESETS["paper"]()
+    c_slow = friction_damping(rig, 1e-6)  # well inside v_eps: the slope F_c / v_eps
+    assert c_slow == pytest.approx(rig.friction.F_c / rig.friction.v_eps, rel=1e-3)
+    V = 1.0  # far beyond v_eps: Coulomb's 4 F_c / (pi V)
+    assert friction_damping(rig, V) == pytest.approx(4 * rig.friction.F_c / (math.pi * V), rel=1e-2)
+
+
+def _measured(case) -> tuple[float, float]:
+    tr = simulate(case)
+    r = case.reference
+    res = settled_response(
+        tr["t"], tr["F"], tr["F_d"], Block(0.0, r.frequency, r.offset, r.amplitude, None)
+    )
+    return 20 * math.log10(res["amplitude_ratio"]), res["phase_lag_deg"]
+
+
+def test_cross_check_pid_at_three_frequencies(tmp_path):
+    """The PID's measured 200 N response about 4 kN against python-control's response of the
+    quasi-linear loop, at 4.6, 10 and 21.5 Hz (below its bandwidth, about 50 Hz): within
+    TOL_DB = 0.5 dB and TOL_DEG = 5 deg. Negative control: the same loop with the PID's
+    gains 30 % high (a wrong loop) misses the tolerance."""
+    cases = [sc.case for sc in expand(load_spec(_spec(tmp_path)))]
+    f = np.array([c.reference.frequency for c in cases])
+    mag, lag = closed_loop_response(cases[0], 4000.0, f, 200.0)
+    meas = [_measured(c) for c in cases]
+    for (m_db, m_deg), l_db, l_deg in zip(meas, mag, lag, strict=True):
+        assert abs(m_db - l_db) <= TOL_DB
+        assert abs(m_deg - l_deg) <= TOL_DEG
+    ctl = cases[0].controller
+    wrong = dataclasses.replace(
+        cases[0], controller=dataclasses.replace(ctl, Kp=1.3 * ctl.Kp, Ki=1.3 * ctl.Ki)
+    )
+    wmag, wlag = closed_loop_response(wrong, 4000.0, f, 200.0)
+    dev = [
+        max(abs(m[0] - a) / TOL_DB, abs(m[1] - b) / TOL_DEG)
+        for m, a, b in zip(meas, wmag, wlag, strict=True)
+    ]
+    assert max(dev) > 1.0
+
+
+def test_plant_with_spool_has_six_states_and_unit_dc_gain_loop(tmp_path):
+    case = expand(load_spec(_spec(tmp_path)))[0].case
+    A, B, C = plant_ss(case, 4000.0)
+    assert A.shape == (6, 6) and B.shape == (6, 1) and C.shape == (5, 6)
+    mag, lag = closed_loop_response(case, 4000.0, np.array([0.01]))
+    assert mag[0] == pytest.approx(0.0, abs=1e-3)  # integral action: unit gain at DC
+    assert lag[0] == pytest.approx(0.0, abs=0.05)
+
+
+def test_run_analyse_report_end_to_end(tmp_path, monkeypatch):
+    """run stores /frequency_response; analyse prints the bandwidth table; the report draws
+    the Bode and per-cycle figures and the bandwidth table."""
+    text = SPEC + (
+        "  blocks:\n    set:\n      reference: {kind: sine_blocks, offset: 4 kN, "
+        "amplitudes: [1 kN, 2 kN], cycles: [3, 3], frequency: 10 Hz}\n      sim.duration: 0.6 s\n"
+    )
+    monkeypatch.chdir(tmp_path)
+    spec = _spec(tmp_path, text)
+    runner = CliRunner()
+    res = runner.invoke(app, ["run", str(spec), "-o", "r.h5", "-j", "1", "--quiet"])
+    assert res.exit_code == 0, res.output
+    from ehbench.store.frequency_io import read_frequency
+
+    payload = read_frequency(tmp_path / "r.h5")
+    assert payload is not None and len(payload["points"]) == 3
+    assert payload["cross_checks"][0]["within"] is True
+    (blocks,) = payload["cyclic"]
+    assert len(blocks["cycles"]) == 6
+    res = runner.invoke(app, ["analyse", "r.h5"])
+    assert res.exit_code == 0, res.output
+    assert "bandwidth" in res.output and "cross-check pid" in res.output
+    res = runner.invoke(app, ["report", "r.h5", "-o", "rep"])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "rep" / "bode_response.png").is_file()
+    assert (tmp_path / "rep" / "cycles_blocks.png").is_file()
+    assert "-3 dB [Hz]" in (tmp_path / "rep" / "index.html").read_text()
