@@ -12,7 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import matplotlib.pyplot as plt
+from matplotlib.figure import Figure
 
 from ehbench.report.drawing import Drawn, save
 from ehbench.report.tables import Table
@@ -40,9 +40,8 @@ def bode_figure(payload: dict[str, Any], study: str) -> Any:
     curves = [c for c in payload["curves"] if c["study"] == study and c["point"] == "nominal"]
     ctls = list(dict.fromkeys(c["controller"] for c in curves))
     checks = {x["controller"]: x for x in payload["cross_checks"] if x["study"] == study}
-    fig, axes = plt.subplots(
-        2, len(ctls), figsize=(4.2 * len(ctls), 6.0), sharex=True, squeeze=False
-    )
+    fig = Figure(figsize=(4.2 * len(ctls), 6.0))
+    axes = fig.subplots(2, len(ctls), sharex=True, squeeze=False)
     for j, ctl in enumerate(ctls):
         am, ap = axes[0, j], axes[1, j]
         mine = sorted([c for c in curves if c["controller"] == ctl], key=lambda c: c["amplitude_N"])
@@ -118,7 +117,8 @@ def _mismatch_series(payload: dict[str, Any], study: str) -> dict[str, dict[str,
 def sensitivity_figure(payload: dict[str, Any], study: str) -> Any:
     """Bandwidth (and 45 deg lag frequency) against the mismatch factor, per key."""
     series = _mismatch_series(payload, study)
-    fig, axes = plt.subplots(1, len(series), figsize=(5.0 * len(series), 4.0), squeeze=False)
+    fig = Figure(figsize=(5.0 * len(series), 4.0))
+    axes = fig.subplots(1, len(series), squeeze=False)
     for j, (leaf, per) in enumerate(series.items()):
         ax = axes[0, j]
         for ctl, pts in per.items():
@@ -146,7 +146,8 @@ def sensitivity_figure(payload: dict[str, Any], study: str) -> Any:
 def cycles_figure(runs: list[dict[str, Any]], study: str) -> Any:
     """Commanded and achieved peaks and valleys cycle by cycle, and the amplitude error and
     lag of each cycle, for the runs of one study (one line per controller)."""
-    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(9.0, 8.0), sharex=True)
+    fig = Figure(figsize=(9.0, 8.0))
+    (a1, a2, a3) = fig.subplots(3, 1, sharex=True)
     first = True
     for r in runs:
         rows = r["cycles"]
@@ -369,5 +370,4 @@ def periodic_report(
                 [],
             )
         )
-    plt.close("all")
     return drawn, tables_of(payload), []

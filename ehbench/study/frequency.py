@@ -35,8 +35,7 @@ from typing import Any
 
 from ehbench.control import CONTROLLERS
 from ehbench.core.units import SIValue, to_si
-from ehbench.sim.case import Case
-from ehbench.sim.cycles import MIN_SAMPLES_PER_CYCLE, SETTLE_CYCLES, SETTLE_S, settling_window
+from ehbench.sim.cycles import SETTLE_CYCLES, SETTLE_S, check_frequency, settling_window
 from ehbench.study.keys import Axis, Group, Scale, check_key
 from ehbench.study.spec import (
     Spec,
@@ -138,45 +137,6 @@ def _frequencies(spec: Spec, path: str, raw: Any) -> tuple[float, ...]:
         r = math.log(hi / lo)
         return tuple(lo * math.exp(r * j / (n - 1)) for j in range(n))
     return _positive_list(spec, path, raw, "Hz")
-
-
-def check_frequency(path: str, f: float, Ts: float) -> str | None:
-    """The problem with a sine of frequency f [Hz] in a loop sampled at Ts [s], or None:
-    at or above the Nyquist frequency, or fewer than MIN_SAMPLES_PER_CYCLE samples a cycle."""
-    nyquist, loop = 0.5 / Ts, f"the {1e-3 / Ts:g} kHz loop (sim.Ts = {Ts * 1e3:g} ms)"
-    if f >= nyquist:
-        return (
-            f"{path}: {f:g} Hz is at or above the Nyquist frequency {nyquist:g} Hz of "
-            f"{loop}, expected < {nyquist:g} Hz"
-        )
-    if 1.0 / (f * Ts) < MIN_SAMPLES_PER_CYCLE - 1e-9:
-        fmax = 1.0 / (MIN_SAMPLES_PER_CYCLE * Ts)
-        return (
-            f"{path}: {f:g} Hz has {1.0 / (f * Ts):.3g} samples per cycle in {loop}, "
-            f"expected >= {MIN_SAMPLES_PER_CYCLE} (f <= {fmax:g} Hz)"
-        )
-    return None
-
-
-def check_periodic(case: Case) -> str | None:
-    """The problem with a case's periodic reference (sine, sine_blocks), or None: too few
-    samples per cycle, or a block shorter than its settling window plus one cycle."""
-    ref, Ts = case.reference, case.sim.Ts
-    if case.reference_kind not in ("sine", "sine_blocks"):
-        return None
-    bad = check_frequency("reference.frequency", ref.frequency, Ts)
-    if bad or case.reference_kind != "sine_blocks":
-        return bad
-    need = settling_window(ref.frequency) * ref.frequency + 1.0
-    for j, n in enumerate(ref.cycles):
-        if n < need - 1e-9:
-            return (
-                f"reference.cycles[{j}]: {n} cycles at {ref.frequency:g} Hz "
-                f"({n / ref.frequency * 1e3:g} ms) are shorter than the settling window "
-                f"{settling_window(ref.frequency) * 1e3:g} ms plus one cycle, expected "
-                f">= {math.ceil(need - 1e-9)}"
-            )
-    return None
 
 
 def parse_design(spec: Spec, name: str, body: dict[str, Any]) -> FrequencyDesign:

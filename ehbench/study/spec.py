@@ -24,6 +24,7 @@ from ehbench.core.strict import SpecError, merge
 from ehbench.reference import REFERENCES
 from ehbench.rig.presets import PRESETS
 from ehbench.sim.case import Case, SimSettings
+from ehbench.sim.cycles import check_periodic
 
 MAX_CASES = 1_000_000  #: default limit of a study's expansion (``--max-cases`` raises it)
 TOP_KEYS = (
@@ -156,9 +157,7 @@ def build_case(doc: dict[str, Any], label: str = "") -> Case:
 
 def _check_periodic(case: Case) -> None:
     """SpecError for a sine reference with too few samples per cycle or a sine block shorter
-    than its settling window (:func:`ehbench.study.frequency.check_periodic`)."""
-    from ehbench.study.frequency import check_periodic  # noqa: PLC0415 (it imports this module)
-
+    than its settling window (:func:`ehbench.sim.cycles.check_periodic`)."""
     problem = check_periodic(case)
     if problem:
         raise SpecError(problem)

@@ -103,7 +103,7 @@
   args:
   - validate
   - '{file}'
-  message: 'reference.kind: ''ramp'' is not one of smooth_step, tanh, pulse, sine, chirp, blocks (line 4)'
+  message: 'reference.kind: ''ramp'' is not one of smooth_step, tanh, pulse, sine, chirp, blocks, sine_blocks (line 4)'
   exit: 2
 - file: mc_bad_dist.yaml
   args:
