@@ -55,6 +55,7 @@ def test_recovers_amplitude_phase_offset_harmonics(f):
     assert s["mean_error_N"] == pytest.approx(25.0, abs=1e-6)
     assert s["thd_pct"] == pytest.approx(100 * math.hypot(0.03, 0.01), abs=1e-6)
     assert s["cycles_to_settle"] != s["cycles_to_settle"]  # never within 1 %: NaN
+    assert s["cycles_to_steady"] == 0.0  # but steady from the first cycle
 
 
 def test_peaks_valleys_against_sampled_extremes():
@@ -76,6 +77,7 @@ def test_cycles_to_settle_counts_the_transient():
     # the mean envelope error of cycle k is about 20 exp(-(k + 0.5)/(10 * 0.05)) %: within
     # 1 % from k = 2 (1.6 % at k = 1, 0.6 % at k = 2)
     assert s["cycles_to_settle"] == 2.0
+    assert s["cycles_to_steady"] == 2.0  # settles to 0 error: the same count
     assert s["amplitude_error_pct"] == pytest.approx(0.0, abs=0.1)
 
 

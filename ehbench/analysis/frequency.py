@@ -362,7 +362,8 @@ def format_frequency(payload: dict[str, Any]) -> str:
         lines.append("cyclic runs (over the settled cycles)")
         lines.append(
             f"{'label':18} {'amp err %':>9} {'mean err N':>10} {'lag deg':>8} "
-            f"{'lag ms':>7} {'peak %':>7} {'valley %':>8} {'THD %':>6} {'to settle':>9}"
+            f"{'lag ms':>7} {'peak %':>7} {'valley %':>8} {'THD %':>6} "
+            f"{'to settle':>9} {'to steady':>9}"
         )
         for r in payload["cyclic"]:
             s = r["summary"]
@@ -376,6 +377,6 @@ def format_frequency(payload: dict[str, Any]) -> str:
                 f"{g('mean_error_N', '+.1f'):>10} {g('phase_lag_deg', '.2f'):>8} "
                 f"{g('phase_lag_ms', '.2f'):>7} {g('peak_error_pct', '+.2f'):>7} "
                 f"{g('valley_error_pct', '+.2f'):>8} {g('thd_pct', '.2f'):>6} "
-                f"{g('cycles_to_settle', '.0f'):>9}"
+                f"{g('cycles_to_settle', '.0f'):>9} {g('cycles_to_steady', '.0f'):>9}"
             )
     return "\n".join(lines)

@@ -271,9 +271,10 @@ def tables_of(payload: dict[str, Any]) -> list[Table]:
             "valley_error_pct",
             "thd_pct",
             "cycles_to_settle",
+            "cycles_to_steady",
             "settled_cycles",
         )
-        fmts = ("+.2f", "+.1f", ".2f", ".2f", "+.2f", "+.2f", ".2f", ".0f", ".0f")
+        fmts = ("+.2f", "+.1f", ".2f", ".2f", "+.2f", "+.2f", ".2f", ".0f", ".0f", ".0f")
         rows = tuple(
             (
                 r["label"],
@@ -285,7 +286,8 @@ def tables_of(payload: dict[str, Any]) -> list[Table]:
         out.append(
             Table(
                 "Cyclic runs, over the settled cycles (docs/metrics.md, Cyclic metrics; "
-                "cycles to settle '-': the amplitude error never stays within 1 %)",
+                "cycles to settle '-': the amplitude error never stays within 1 %; to steady: "
+                "within 1 % of its settled value)",
                 (
                     "case",
                     "status",
@@ -297,6 +299,7 @@ def tables_of(payload: dict[str, Any]) -> list[Table]:
                     "valley error [%]",
                     "THD [%]",
                     "cycles to settle",
+                    "cycles to steady",
                     "settled cycles",
                 ),
                 rows,

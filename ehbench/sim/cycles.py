@@ -23,7 +23,10 @@ block: ``max(SETTLE_S, SETTLE_CYCLES / f)`` (:func:`settling_window`). The run s
 largest over the blocks) and ``cycles_to_settle``: the number of cycles of a block before the
 first one from which the amplitude error stays within `SETTLE_BAND_PCT` (1 %) of the
 commanded amplitude to the block's end (the largest over the blocks; NaN if a block ends
-outside the band). ``docs/metrics.md`` (Cyclic metrics) gives every definition.
+outside the band), and ``cycles_to_steady``, the same against the block's own settled
+amplitude error (its mean over the settled cycles) instead of zero: how long the amplitude
+takes to stop changing, whether or not it is right. ``docs/metrics.md`` (Cyclic metrics)
+gives every definition.
 """
 
 from __future__ import annotations
@@ -261,14 +264,16 @@ def cyclic_summary(
     t, F, F_d = _valid(t, F, F_d)
     dt = float(t[1] - t[0])
     eps = 1e-6 * dt
-    thd, settle = [], []
+    thd, settle, steady = [], [], []
     for b, blk in enumerate(blocks):
         mine = [r for r in rows if int(r["block"]) == b]
         if not mine:
             continue
         settle.append(_cycles_to_settle(np.array([r["amplitude_error_pct"] for r in mine])))
         ok = [r for r in mine if r["settled"] > 0.5]
-        if ok:
+        if ok:  # against the block's own settled amplitude error instead of 0
+            err = np.array([r["amplitude_error_pct"] for r in mine])
+            steady.append(_cycles_to_settle(err - np.mean([r["amplitude_error_pct"] for r in ok])))
             ts, te = ok[0]["t_start"], ok[-1]["t_start"] + 1.0 / blk.frequency
             sel = (t >= ts - eps) & (t < te - eps)
             n_harm = harmonics_below_nyquist(blk.frequency, dt)
@@ -276,6 +281,9 @@ def cyclic_summary(
             thd.append(_thd(X))
     out["thd_pct"] = max(thd) if thd else NAN
     out["cycles_to_settle"] = NAN if any(math.isnan(s) for s in settle) else max(settle)
+    out["cycles_to_steady"] = (
+        NAN if any(math.isnan(s) for s in steady) or not steady else max(steady)
+    )
     return out
 
 
