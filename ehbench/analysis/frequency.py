@@ -286,12 +286,16 @@ def cyclic_runs(path: Path, ctx: Context) -> list[dict[str, Any]]:
 def analyse(path: str | Path) -> dict[str, Any] | None:
     """Points, curves, cross-checks and cyclic runs of a results file; None if it has
     neither a frequency-response study nor a sine run."""
+    from threadpoolctl import threadpool_limits
+
     path = Path(path)
     ctx = context(path)
-    points = _points(path, ctx)
-    curves = _curves(points)
-    checks = cross_checks(ctx, curves) if curves else []
-    cyclic = cyclic_runs(path, ctx)
+    # small least-squares fits and matrix exponentials: BLAS threads only cost (5x here)
+    with threadpool_limits(limits=1):
+        points = _points(path, ctx)
+        curves = _curves(points)
+        checks = cross_checks(ctx, curves) if curves else []
+        cyclic = cyclic_runs(path, ctx)
     if not points and not cyclic:
         return None
     return {"points": points, "curves": curves, "cross_checks": checks, "cyclic": cyclic}
