@@ -104,7 +104,7 @@ def unwrap_lag(lag_deg: np.ndarray) -> np.ndarray:
     return np.degrees(np.unwrap(np.radians(np.asarray(lag_deg, dtype=float))))
 
 
-def _points(path: Path, ctx: Context) -> list[dict[str, Any]]:
+def _points(path: Any, ctx: Context) -> list[dict[str, Any]]:
     out = []
     for d in ctx.designs:
         keys = [k for k, _ in d.mismatch]
@@ -251,7 +251,7 @@ def cross_checks(
     return out
 
 
-def cyclic_runs(path: Path, ctx: Context) -> list[dict[str, Any]]:
+def cyclic_runs(path: Any, ctx: Context) -> list[dict[str, Any]]:
     """Per-cycle rows and run summaries of every sine / sine-block run outside the
     frequency-response studies."""
     fr = {d.study for d in ctx.designs}
@@ -291,11 +291,11 @@ def analyse(path: str | Path) -> dict[str, Any] | None:
     path = Path(path)
     ctx = context(path)
     # small least-squares fits and matrix exponentials: BLAS threads only cost (5x here)
-    with threadpool_limits(limits=1):
-        points = _points(path, ctx)
+    with threadpool_limits(limits=1), store.open_results(path) as f:
+        points = _points(f, ctx)
         curves = _curves(points)
         checks = cross_checks(ctx, curves) if curves else []
-        cyclic = cyclic_runs(path, ctx)
+        cyclic = cyclic_runs(f, ctx)
     if not points and not cyclic:
         return None
     return {"points": points, "curves": curves, "cross_checks": checks, "cyclic": cyclic}
