@@ -289,6 +289,8 @@ def analyse(path: str | Path) -> dict[str, Any] | None:
     from threadpoolctl import threadpool_limits
 
     path = Path(path)
+    if "sine" not in str(store.provenance(path).get("spec_text", "")):
+        return None  # no sine, sine_blocks or frequency_response anywhere: skip the expansion
     ctx = context(path)
     # small least-squares fits and matrix exponentials: BLAS threads only cost (5x here)
     with threadpool_limits(limits=1), store.open_results(path) as f:
