@@ -5,6 +5,7 @@ quasi-linear closed loop (ehbench.analysis.linear_loop)."""
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from pathlib import Path
 
@@ -168,6 +169,9 @@ def test_run_analyse_report_end_to_end(tmp_path, monkeypatch):
     res = runner.invoke(app, ["analyse", "r.h5"])
     assert res.exit_code == 0, res.output
     assert "bandwidth" in res.output and "cross-check pid" in res.output
+    res = runner.invoke(app, ["analyse", "r.h5", "--json"])
+    assert res.exit_code == 0, res.output
+    assert len(json.loads(res.output)["periodic"]["curves"]) == 1  # valid JSON (NaN as null)
     res = runner.invoke(app, ["report", "r.h5", "-o", "rep"])
     assert res.exit_code == 0, res.output
     assert (tmp_path / "rep" / "bode_response.png").is_file()

@@ -188,6 +188,7 @@ def analyse(
     (docs/spec-format.md, docs/metrics.md)."""
     from ehbench.analysis.frequency import format_frequency, store_analysis
     from ehbench.analysis.gsa import analyse_file, format_analyses
+    from ehbench.store.frequency_io import plain
 
     analyses = analyse_file(results, study or [], metric or [])
     periodic = store_analysis(results) if not (study or metric) else None
@@ -198,8 +199,9 @@ def analyse(
         )
     if as_json:
         doc: Any = [a.to_json() for a in analyses]
-        typer.echo(json.dumps(doc if periodic is None else
-                              {"sampled": doc, "periodic": periodic}, indent=2))  # fmt: skip
+        if periodic is not None:  # NaN as null, as stored
+            doc = {"sampled": doc, "periodic": plain(periodic)}
+        typer.echo(json.dumps(doc, indent=2))
     else:
         text = [format_analyses(analyses)] if analyses else []
         typer.echo("\n\n".join(text + ([format_frequency(periodic)] if periodic else [])))

@@ -23,14 +23,14 @@ from ehbench.store.read import opened
 FREQUENCY_GROUP = "frequency_response"
 
 
-def _plain(x: Any) -> Any:
+def plain(x: Any) -> Any:
     """NaN and inf as None (JSON has neither)."""
     if isinstance(x, float) and not math.isfinite(x):
         return None
     if isinstance(x, dict):
-        return {k: _plain(v) for k, v in x.items()}
+        return {k: plain(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
+        return [plain(v) for v in x]
     return x
 
 
@@ -42,7 +42,7 @@ def write_frequency(out: Path, payload: dict[str, Any]) -> None:
             if FREQUENCY_GROUP in f:
                 del f[FREQUENCY_GROUP]
             g = f.create_group(FREQUENCY_GROUP)
-            g.attrs["payload"] = json.dumps(_plain(payload), allow_nan=False)
+            g.attrs["payload"] = json.dumps(plain(payload), allow_nan=False)
 
 
 def read_frequency(source: str | Path | h5py.File) -> dict[str, Any] | None:
