@@ -1,4 +1,5 @@
-"""The fatigue study (experiments/fatigue.yaml): wall time of ``ehbench run -j 2`` in a fresh
+"""The fatigue study (experiments/fatigue.yaml): wall time of ``ehbench run -j 2`` (and
+``-j 0``, auto, which runs a study this short in one process) in a fresh
 process (interpreter, imports, workers, numba cache load, the 327 runs and the analysis of
 the frequency response and the cyclic runs that ``run`` stores after them), then of
 ``ehbench analyse`` and ``ehbench report`` on its file. The issue's budget is 30 s for the
@@ -33,12 +34,14 @@ def _timed(args: list[str]) -> tuple[float, str]:
 def main() -> None:
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "fatigue.h5"
-        wall, text = _timed(["run", str(SPEC), "-o", str(out), "-j", "2", "--quiet"])
-        summary = [ln for ln in text.splitlines() if ln.startswith(("done", "wall"))]
-        print(f"ehbench run experiments/fatigue.yaml -j 2: {wall:.1f} s wall (budget 30 s)")
-        for line in summary:
-            print(f"  {line}")
+        for jobs in ("2", "0"):  # both cores; auto (this process alone for short studies)
+            out = Path(tmp) / f"fatigue-j{jobs}.h5"
+            wall, text = _timed(["run", str(SPEC), "-o", str(out), "-j", jobs, "--quiet"])
+            summary = [ln for ln in text.splitlines() if ln.startswith(("done", "wall"))]
+            print(f"ehbench run experiments/fatigue.yaml -j {jobs}: {wall:.1f} s wall "
+                  f"(budget 30 s)")  # fmt: skip
+            for line in summary:
+                print(f"  {line}")
         wall, _ = _timed(["analyse", str(out)])
         print(f"ehbench analyse: {wall:.1f} s")
         wall, _ = _timed(["report", str(out), "-o", str(Path(tmp) / "report")])
