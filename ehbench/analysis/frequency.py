@@ -126,8 +126,11 @@ def _points(path: Any, ctx: Context) -> list[dict[str, Any]]:
                 "cycles": 0.0,
                 "thd_pct": NAN,
             }
-            if r.status == "ok":
-                tr = store.read_trajectory(path, r.run_id)
+            try:  # a run stored without traces (--traces none) has no point
+                tr = store.read_trajectory(path, r.run_id) if r.status == "ok" else None
+            except store.ResultsError:
+                tr, p["status"] = None, "no traces"
+            if tr is not None:
                 res = settled_response(
                     tr["t"],
                     tr["F"],
