@@ -25,6 +25,7 @@ matplotlib.use("Agg")  # before anything draws; the report never needs a display
 from ehbench import store  # noqa: E402
 from ehbench.analysis import claims as cl  # noqa: E402
 from ehbench.report import html, matrix, noisy, tables, tuning_table  # noqa: E402
+from ehbench.report.bode import periodic_report  # noqa: E402
 from ehbench.report.cases import Reader, set_heading, set_name, verdict_counts  # noqa: E402
 from ehbench.report.drawing import Drawn, history_item, save  # noqa: E402
 from ehbench.report.plan import Item, plan  # noqa: E402
@@ -102,6 +103,7 @@ class _Read:
     notes: list[str]
     set_headings: dict[str, str]
     maps: list[matrix.MapMatrix]
+    periodic_tables: list[tables.Table]
     noise_md: str = ""  #: the claims under sensor noise (ehbench.report.noisy), '' if none
     noise_html: str = ""
 
@@ -133,6 +135,9 @@ def _read_and_draw(
     else:
         drawn, notes = [], [f"figures not drawn ({len(items)} planned; ehbench report without "
                             "--no-figures draws them)"]  # fmt: skip
+    periodic, ptables, pnotes = periodic_report(f, out, say, figures)  # ehbench.report.bode
+    drawn += periodic
+    notes += pnotes
     if ens and figures:
         say("drawing the sensor-noise figures")
         drawn += noisy.noise_figures(f, ens, sets, out)
@@ -144,7 +149,7 @@ def _read_and_draw(
     maps = _claims_map(reader, prov, sets, claim_sets)
     noise = (noisy.noise_markdown(claim_sets, noisy_claims, ens),
              noisy.noise_html(claim_sets, noisy_claims, ens))  # fmt: skip
-    return out, _Read(records, prov, infos, claim_sets, drawn, notes, headings, maps, *noise)
+    return out, _Read(records, prov, infos, claim_sets, drawn, notes, headings, maps, ptables, *noise)
 
 
 def _claims_map(
@@ -173,7 +178,7 @@ def _first_case(reader: Reader, ev: cl.Evidence) -> Mapping[str, Any] | None:
 def _write_files(out: Path, results_path: Path, r: _Read, t_start: float) -> list[Path]:
     """metrics.md, metrics.csv, claims.md and index.html; every file of the report."""
     steps: Mapping[str, float] = {rid: info.step_N for rid, info in r.infos.items()}
-    mtables = tables.metric_tables(r.records, steps)
+    mtables = r.periodic_tables + tables.metric_tables(r.records, steps)
     mtables[:0] = tuning_table.family_tables(r.records, steps)  # the PID rules (pid_rules*)
     files = [p for d in r.drawn for p in d.files]
     files.append(_write(out / "metrics.md", tables.metrics_markdown(mtables, results_path.name)))

@@ -24,6 +24,7 @@ from ehbench.core.strict import SpecError, merge
 from ehbench.reference import REFERENCES
 from ehbench.rig.presets import PRESETS
 from ehbench.sim.case import Case, SimSettings
+from ehbench.sim.cycles import check_periodic
 
 MAX_CASES = 1_000_000  #: default limit of a study's expansion (``--max-cases`` raises it)
 TOP_KEYS = (
@@ -154,6 +155,14 @@ def build_case(doc: dict[str, Any], label: str = "") -> Case:
     )
 
 
+def _check_periodic(case: Case) -> None:
+    """SpecError for a sine reference with too few samples per cycle or a sine block shorter
+    than its settling window (:func:`ehbench.sim.cycles.check_periodic`)."""
+    problem = check_periodic(case)
+    if problem:
+        raise SpecError(problem)
+
+
 def _node_lines(node: yaml.Node, path: str, out: dict[str, int]) -> None:
     """Record the 1-based line of every key path below ``node``; duplicate keys are errors."""
     if isinstance(node, yaml.MappingNode):
@@ -266,6 +275,7 @@ def load_spec(
         raise with_line(SpecError(f"name: expected a non-empty string, got {name!r}"), lines)
     try:
         base = build_case(doc, label="base")
+        _check_periodic(base)
     except SpecError as exc:
         raise with_line(exc, lines) from None
     return Spec(name=name, text=text, doc=doc, base=base, overrides=tuple(overrides),

@@ -103,7 +103,7 @@
   args:
   - validate
   - '{file}'
-  message: 'reference.kind: ''ramp'' is not one of smooth_step, tanh, pulse, sine, chirp, blocks (line 4)'
+  message: 'reference.kind: ''ramp'' is not one of smooth_step, tanh, pulse, sine, chirp, blocks, sine_blocks (line 4)'
   exit: 2
 - file: mc_bad_dist.yaml
   args:
@@ -509,4 +509,24 @@
   - validate
   - '{file}'
   message: 'controller.sign_rule: ''next'' is not one of (''previous'', ''exact'') (line 3)'
+  exit: 2
+- file: fr_above_nyquist.yaml
+  args:
+  - run
+  - '{file}'
+  - -o
+  - out.h5
+  message: 'groups.response.frequencies[2]: 600 Hz is at or above the Nyquist frequency 500 Hz of the 1 kHz loop (sim.Ts = 1 ms), expected < 500 Hz (line 9)'
+  exit: 2
+- file: sine_few_samples.yaml
+  args:
+  - validate
+  - '{file}'
+  message: 'reference.frequency: 250 Hz has 4 samples per cycle in the 1 kHz loop (sim.Ts = 1 ms), expected >= 10 (f <= 100 Hz) (line 4)'
+  exit: 2
+- file: blocks_short_cycles.yaml
+  args:
+  - run
+  - '{file}'
+  message: 'reference.cycles[1]: 1 cycles at 10 Hz (100 ms) are shorter than the settling window 100 ms plus one cycle, expected >= 2 (line 4)'
   exit: 2
