@@ -149,7 +149,9 @@ def _read_and_draw(
     maps = _claims_map(reader, prov, sets, claim_sets)
     noise = (noisy.noise_markdown(claim_sets, noisy_claims, ens),
              noisy.noise_html(claim_sets, noisy_claims, ens))  # fmt: skip
-    return out, _Read(records, prov, infos, claim_sets, drawn, notes, headings, maps, ptables, *noise)
+    return out, _Read(
+        records, prov, infos, claim_sets, drawn, notes, headings, maps, ptables, *noise
+    )
 
 
 def _claims_map(
