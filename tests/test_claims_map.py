@@ -74,7 +74,7 @@ def test_axes_stay_inside_their_ranges_and_the_grid_names_their_points(gen):
     ks = next(a for a in gen.AXES if a.name == gen.STIFF)
     assert ks.keys == ("rig.specimen.K_s",)
     assert {gen._si(v, ks.unit) for _, v in ks.values} >= {1e6, 30e6}  # the 1-30 MN/m
-    for ax in gen.AXES:
+    for ax in (a for a in gen.AXES if a.unit != gen.CHOICE):  # a choice has no range
         tol = 1e-9 * max(abs(ax.lo), abs(ax.hi))  # 30 cm^3 is 3.0000000000000004e-05 m^3
         assert all(ax.lo - tol <= gen._si(v, ax.unit) <= ax.hi + tol for _, v in ax.values)
     bad = dataclasses.replace(ks, values=(("Ks_40MN", "40 MN/m"),))  # negative control
