@@ -243,15 +243,19 @@ def test_make_tuning_rewrites_only_what_it_owns():
 
 def test_simc_default_meets_every_criterion_by_independent_runs(case, simc):
     c = simc.settings.criteria
-    assert simc.feasible and simc.tau_c_tried[-1] == (2.0, True)
+    # the rule: the first factor of tau_c_factors, in order, that meets every criterion
+    tried = simc.tau_c_tried
+    assert simc.feasible and tried[-1][1] and not any(ok for _, ok in tried[:-1])
+    assert [f for f, _ in tried] == list(simc.settings.tau_c_factors[: len(tried)])
     traj, m = evaluate(_with(case, simc.params))
     for suffix, ev in zip(("", "_down"), traj.events, strict=True):
         assert abs(m["steady_state_error_N" + suffix]) <= c.ss_tol * abs(ev.F_to - ev.F_from)
         assert m["oscillation_count" + suffix] <= c.max_oscillations
     assert _passes(case, scaled(simc.params, c.gain_margin), c)
     assert _passes(_delayed(case), simc.params, c)
-    # negative control: the tighter tau_c tried before fails a criterion, by an ordinary run
-    f = simc.tau_c_tried[-2][0]
+    # negative control: a tighter tau_c fails a criterion, by an ordinary run (the one tried
+    # before, or a quarter of theta when the first factor tried already met them)
+    f = tried[-2][0] if len(tried) > 1 else 0.25
     th = simc.ultimate.pu / 4.0
     kc, ti = simc_pi(simc.model.k_prime, th, f * th)
     hotter = parallel(simc.params, kc, ti, 0.0)
