@@ -120,18 +120,64 @@ def test_traces_round_trip_bitwise(tmp_path, smoke, opts):
         assert np.array_equal(got[name], traj[name][::step].astype(dtype)), name
 
 
-def test_traces_are_chunked_and_compressed_for_plain_h5py(tmp_path, smoke):
+@pytest.mark.parametrize("codec", ["lz4", "zlib"])
+def test_traces_are_chunked_and_compressed_for_plain_h5py(tmp_path, smoke, codec):
     spec, cases = smoke
-    out, _ = _write(tmp_path, spec, cases[:1])
+    out, _ = _write(tmp_path, spec, cases[:1], TraceOptions(codec=codec))
+    if codec == "lz4":
+        import hdf5plugin  # noqa: F401 - plain h5py reads Blosc after this import
     with h5py.File(out, "r") as f:
         d = f["runs"][cases[0].run_id]["traces"]
-        assert d.compression == "gzip" and d.shuffle and d.chunks is not None
+        filters = d.id.get_create_plist()
+        ids = [filters.get_filter(j)[0] for j in range(filters.get_nfilters())]
+        assert ids == ([32001] if codec == "lz4" else [h5py.h5z.FILTER_SHUFFLE, 1])
+        assert d.chunks is not None
         assert json.loads(d.attrs["channels"]) == list(CORE_CHANNELS)
         raw = d.shape[0] * d.shape[1] * d.dtype.itemsize
         assert d.id.get_storage_size() < 0.9 * raw  # compressed
         traj = simulate(cases[0].case)
         assert np.array_equal(d[CORE_CHANNELS.index("F")], traj["F"])
         assert f.attrs["format"] == "ehbench-results"
+        assert json.loads(f["runs"][cases[0].run_id].attrs["info"])["traces"]["codec"] == codec
+
+
+PLAIN_READER = """
+import json, sys
+import h5py{plugin}
+with h5py.File(sys.argv[1], "r") as f:
+    g = f["runs"][sys.argv[2]]
+    info = json.loads(g.attrs["info"])
+    rows = json.loads(g["traces"].attrs["channels"])
+    F = g["traces"][rows.index("F")]
+    t = [k * info["traces"]["step"] * info["Ts"] for k in range(F.shape[0])]
+    print(json.dumps([info["traces"]["codec"], len(t), float(F.sum()),
+                      "ehbench" in sys.modules, "numba" in sys.modules]))
+"""
+
+
+@pytest.mark.parametrize("codec", ["lz4", "zlib"])
+def test_a_trace_reads_with_plain_h5py_as_documented(tmp_path, smoke, codec):
+    """The reader of docs/results-format.md ("Reading without ehbench") in a fresh process
+    that imports h5py (and hdf5plugin for lz4) only; zlib needs no plugin at all, and lz4
+    without hdf5plugin fails (the negative control: the plugin is what makes it read)."""
+    spec, cases = smoke
+    out, _ = _write(tmp_path, spec, cases[:1], TraceOptions(codec=codec))
+    rid = cases[0].run_id
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "HDF5_PLUGIN_PATH")}
+    script = tmp_path / "reader.py"
+    script.write_text(PLAIN_READER.format(plugin="\nimport hdf5plugin" if codec == "lz4" else ""))
+    done = subprocess.run([sys.executable, str(script), str(out), rid], capture_output=True,
+                          text=True, env=env, cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    got_codec, n, total, had_ehbench, had_numba = json.loads(done.stdout)
+    traj = simulate(cases[0].case)
+    assert (got_codec, n, had_ehbench, had_numba) == (codec, traj["F"].shape[0], False, False)
+    assert total == float(traj["F"].sum())
+    if codec == "lz4":  # without the plugin, plain h5py cannot decompress the chunks
+        script.write_text(PLAIN_READER.format(plugin=""))
+        bad = subprocess.run([sys.executable, str(script), str(out), rid], capture_output=True,
+                             text=True, env=env, cwd=tmp_path)  # fmt: skip
+        assert bad.returncode != 0 and "OSError" in bad.stderr
 
 
 def test_long_traces_span_several_chunks(tmp_path):

@@ -101,6 +101,15 @@ def run(
         str, typer.Option("--channels", metavar="core|all", help="Channels to store.")
     ] = "core",
     float32: Annotated[bool, typer.Option("--float32", help="Store traces as float32.")] = False,
+    codec: Annotated[
+        str,
+        typer.Option(
+            "--codec",
+            metavar="lz4|zlib",
+            help="Trace codec: lz4 (Blosc, fast; plain h5py needs `import "
+            "hdf5plugin`) or zlib (any HDF5 reader).",
+        ),
+    ] = "lz4",  # fmt: skip
     chunk: Annotated[
         int, typer.Option("--chunk", metavar="N", help="Cases per task (0: auto).")
     ] = 0,
@@ -125,7 +134,7 @@ def run(
 
     loaded = load_spec(spec, set_ or [], max_cases)
     check_size(loaded)  # before the output is touched
-    trace_opts = TraceOptions(traces, channels, float32)  # ValueError: reported (also=)
+    trace_opts = TraceOptions(traces, channels, float32, codec)  # ValueError: reported (also=)
     opts = RunOptions(n_jobs=jobs, force=force, fail_fast=fail_fast, traces=trace_opts,
                       chunk_size=chunk, commit_every=commit_every, backend=backend,
                       scheduler=scheduler, prune=prune)  # fmt: skip

@@ -8,8 +8,8 @@ Layout (``docs/results-format.md``)::
     /provenance             JSON list of every session (invocation of ``ehbench run``)
     /runs/<run_id>          one group per run: attrs status, verdict, message, case (JSON),
                             metrics (float64, metric_keys order), info (JSON)
-    /runs/<run_id>/traces   (channels, samples) float64 or float32, chunked, shuffle+deflate;
-                            attr channels
+    /runs/<run_id>/traces   (channels, samples) float64 or float32, chunked, Blosc-LZ4 (the
+                            default) or shuffle+deflate (``--codec zlib``); attr channels
     /index                  one row per listed case: study, position, label, run_id,
                             controller, params (JSON), given (JSON)
     /stale                  (only if any) the same columns for the stored runs the spec no
@@ -39,6 +39,14 @@ TRACE_MODES = ("full", "decimated", "none")
 DECIMATION = 5  #: every 5th sample in 'decimated' mode
 CHUNK_SAMPLES = 8192  #: samples per chunk along time
 DEFLATE_LEVEL = 1  #: zlib level; the RLE strategy suits byte-shuffled floats (fast)
+#: Trace codecs: ``lz4`` (the default) is Blosc with LZ4 and byte shuffle, HDF5 filter 32001
+#: (``hdf5plugin``: plain h5py reads it after ``import hdf5plugin``), about 15 times cheaper
+#: to compress than ``zlib`` for 5 % more bytes; ``zlib`` is shuffle + deflate, HDF5's own
+#: filters, readable by any HDF5 tool (docs/results-format.md, "Trace codecs").
+CODECS = ("lz4", "zlib")
+DEFAULT_CODEC = "lz4"
+BLOSC_FILTER = 32001  #: the registered HDF5 filter id of Blosc
+BLOSC_LEVEL = 5  #: Blosc clevel (LZ4's acceleration is barely affected by it)
 ERROR = "error"
 ANALYSIS_GROUP = "analysis"
 STALE = "stale"  #: the table of stored runs that the spec no longer lists
@@ -51,6 +59,18 @@ class ResultsError(EhbenchError, ValueError):
 
 class LockedError(ResultsError):
     """Another ``ehbench run`` holds the output."""
+
+
+def load_filters() -> None:
+    """Register hdf5plugin's HDF5 filters (Blosc: traces of codec ``lz4``) with h5py;
+    ResultsError with the command to install it if it is missing."""
+    try:
+        import hdf5plugin  # noqa: F401 - importing registers the filters
+    except ImportError:
+        raise ResultsError(
+            "traces compressed with Blosc-LZ4 (codec lz4) need hdf5plugin: "
+            "pip install hdf5plugin (or write with --codec zlib)"
+        ) from None
 
 
 def beside(out: Path, suffix: str, hidden: bool = False) -> Path:

@@ -1,14 +1,18 @@
-"""Traces packed by the worker into the compressed chunks an HDF5 dataset with the shuffle
-and deflate filters reads directly (the parent writes them with a direct chunk write)."""
+"""Traces packed by the worker into the compressed chunks an HDF5 dataset reads directly
+(the parent writes them with a direct chunk write): Blosc-LZ4 with byte shuffle (codec
+``lz4``, HDF5 filter 32001 of ``hdf5plugin``) or HDF5's shuffle and deflate filters (codec
+``zlib``)."""
 
 from __future__ import annotations
 
 import zlib
+from functools import cache
+from typing import Any
 
 import numpy as np
 
 from ehbench.sim.trajectory import CHANNELS
-from ehbench.store.layout import CHANNEL_SETS, CHUNK_SAMPLES, DECIMATION, DEFLATE_LEVEL
+from ehbench.store.layout import BLOSC_LEVEL, CHANNEL_SETS, CHUNK_SAMPLES, DECIMATION, DEFLATE_LEVEL
 from ehbench.store.records import PackedTrace, TraceOptions
 
 
@@ -17,14 +21,36 @@ def _shuffle(block: np.ndarray) -> bytes:
     return block.view(np.uint8).reshape(-1, block.itemsize).T.tobytes()
 
 
-def _deflate(data: bytes) -> bytes:
+def _deflate(block: np.ndarray) -> bytes:
     comp = zlib.compressobj(DEFLATE_LEVEL, zlib.DEFLATED, 15, 9, zlib.Z_RLE)
-    return comp.compress(data) + comp.flush()
+    return comp.compress(_shuffle(block)) + comp.flush()
+
+
+@cache
+def _blosc() -> Any:
+    """The blosc module, single-threaded (the workers are the parallelism; one thread also
+    makes the bytes a function of the data alone)."""
+    import blosc
+
+    blosc.set_nthreads(1)
+    return blosc
+
+
+def _lz4(block: np.ndarray) -> bytes:
+    """A Blosc frame (LZ4, byte shuffle): what HDF5's Blosc filter stores for the chunk."""
+    b = _blosc()
+    return b.compress(
+        block.tobytes(), typesize=block.itemsize, clevel=BLOSC_LEVEL, shuffle=b.SHUFFLE,
+        cname="lz4",
+    )  # fmt: skip
+
+
+_CODECS = {"lz4": _lz4, "zlib": _deflate}
 
 
 def pack_trace(data: np.ndarray, opts: TraceOptions) -> PackedTrace | None:
     """Select, decimate, cast and compress a trajectory ``data[k, j]`` (CHANNELS order) into
-    chunks an HDF5 dataset with the shuffle and deflate filters reads directly."""
+    chunks an HDF5 dataset with the codec's filters reads directly."""
     if opts.mode == "none":
         return None
     names = CHANNEL_SETS[opts.channels]
@@ -33,10 +59,13 @@ def pack_trace(data: np.ndarray, opts: TraceOptions) -> PackedTrace | None:
     arr = np.ascontiguousarray(data[::step, [CHANNELS.index(c) for c in names]].T, dtype=dtype)
     n = arr.shape[1]
     chunk_len = max(1, min(n, CHUNK_SAMPLES))
+    compress = _CODECS[opts.codec]
     chunks = []
     for start in range(0, n, chunk_len):
         block = arr[:, start : start + chunk_len]
         if block.shape[1] < chunk_len:  # the last chunk is stored whole: pad it
             block = np.pad(block, ((0, 0), (0, chunk_len - block.shape[1])))
-        chunks.append(_deflate(_shuffle(np.ascontiguousarray(block))))
-    return PackedTrace(names, np.dtype(dtype).name, n, chunk_len, step, tuple(chunks))
+        chunks.append(compress(np.ascontiguousarray(block)))
+    return PackedTrace(
+        names, np.dtype(dtype).name, n, chunk_len, step, tuple(chunks), codec=opts.codec
+    )

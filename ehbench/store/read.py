@@ -20,6 +20,7 @@ from ehbench.store.layout import (
     ResultsError,
     as_str,
     journal_path,
+    load_filters,
 )
 from ehbench.store.records import RunRecord, derived_verdict
 
@@ -190,6 +191,8 @@ def read_trajectory(source: str | Path | h5py.File, run_id: str) -> dict[str, np
         info = json.loads(g.attrs["info"])
         if info["traces"] is None:
             raise ResultsError(f"run {run_id}: stored without traces (--traces none)")
+        if info["traces"].get("codec", "zlib") != "zlib":
+            load_filters()
         data = g["traces"][()]
     tr = info["traces"]
     t = np.arange(0, info["n_samples"], tr["step"]) * info["Ts"]

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ehbench.sim.verdict import UNSTABLE, VERDICTS
-from ehbench.store.layout import CHANNEL_SETS, ERROR, TRACE_MODES
+from ehbench.store.layout import CHANNEL_SETS, CODECS, DEFAULT_CODEC, ERROR, TRACE_MODES
 
 #: The verdict of a run stored before verdicts existed, neither unstable nor error.
 NO_VERDICT = "n/a"
@@ -20,11 +20,13 @@ NO_VERDICT = "n/a"
 
 @dataclass(frozen=True)
 class TraceOptions:
-    """How traces are stored: mode (full | decimated | none), channel set, precision."""
+    """How traces are stored: mode (full | decimated | none), channel set, precision, codec
+    (lz4 | zlib: :data:`ehbench.store.layout.CODECS`)."""
 
     mode: str = "full"
     channels: str = "core"
     float32: bool = False
+    codec: str = DEFAULT_CODEC
 
     def __post_init__(self) -> None:
         if self.mode not in TRACE_MODES:
@@ -33,6 +35,8 @@ class TraceOptions:
             raise ValueError(
                 f"--channels: {self.channels!r} is not one of {', '.join(CHANNEL_SETS)}"
             )
+        if self.codec not in CODECS:
+            raise ValueError(f"--codec: {self.codec!r} is not one of {', '.join(CODECS)}")
 
 
 @dataclass(frozen=True)
@@ -45,14 +49,17 @@ class PackedTrace:
     chunk_len: int
     step: int
     chunks: tuple[bytes, ...]
+    codec: str = "zlib"  #: the chunks' codec (records written before codecs: zlib)
 
     def describe(self) -> dict[str, Any]:
-        """channels, dtype, step and n_stored: what a reader needs (a run's ``info.traces``)."""
+        """channels, dtype, step, n_stored and codec: what a reader needs (a run's
+        ``info.traces``)."""
         return {
             "channels": list(self.channels),
             "dtype": self.dtype,
             "step": self.step,
             "n_stored": self.n_stored,
+            "codec": self.codec,
         }
 
 

@@ -38,6 +38,7 @@ from ehbench.store.layout import (
     as_str,
     beside,
     check_writable,
+    load_filters,
 )
 from ehbench.store.records import Listing, PackedTrace, RunResult, derived_verdict
 from ehbench.store.write import Writer
@@ -204,13 +205,16 @@ def _read_run(g: h5py.Group, rid: str, keys: list[str]) -> tuple[RunResult, str]
 def _read_trace(g: h5py.Group, desc: dict[str, Any]) -> PackedTrace:
     """The run's traces as their stored compressed chunks, after a full decompressing read
     (a damaged chunk raises here)."""
+    codec = str(desc.get("codec", "zlib"))  # files written before codecs: zlib
+    if codec != "zlib":
+        load_filters()
     d = g["traces"]
     d[()]  # every chunk decompressed: proves they read
     chunk_len = int(d.chunks[1])
     n = int(d.shape[1])
     chunks = tuple(bytes(d.id.read_direct_chunk((0, j))[1]) for j in range(0, n, chunk_len))
     return PackedTrace(tuple(desc["channels"]), str(desc["dtype"]), int(desc["n_stored"]),
-                       chunk_len, int(desc["step"]), chunks)  # fmt: skip
+                       chunk_len, int(desc["step"]), chunks, codec)  # fmt: skip
 
 
 def _listings(

@@ -13,13 +13,22 @@ from typing import Any
 
 import h5py
 import numpy as np
-from h5py import h5a, h5d, h5g, h5p, h5s, h5t
+from h5py import h5a, h5d, h5g, h5p, h5s, h5t, h5z
 
 from ehbench.sim.metrics import ALL_METRIC_KEYS
 from ehbench.store.atomic import put_in_place
 from ehbench.store.checksum import verify
 from ehbench.store.journal import Journal
-from ehbench.store.layout import DEFLATE_LEVEL, LIBVER, STALE, as_str, beside
+from ehbench.store.layout import (
+    BLOSC_FILTER,
+    BLOSC_LEVEL,
+    DEFLATE_LEVEL,
+    LIBVER,
+    STALE,
+    as_str,
+    beside,
+    load_filters,
+)
 from ehbench.store.records import Listing, PackedTrace, RunResult, derived_verdict, result_verdict
 
 
@@ -211,7 +220,7 @@ class _RunWriter:
         self.gcpl.set_obj_track_times(False)  # no timestamps: same content, same bytes
         self.vlen = h5t.py_create(_VLEN, logical=True)
         self.spaces: dict[tuple[int, ...], Any] = {(): h5s.create(h5s.SCALAR)}
-        self.dcpls: dict[tuple[int, int], Any] = {}
+        self.dcpls: dict[tuple[int, int, str], Any] = {}
 
     def _space(self, shape: tuple[int, ...]) -> Any:
         if shape not in self.spaces:
@@ -249,12 +258,17 @@ class _RunWriter:
         self.attr(gid, "info", json.dumps(info))
 
     def traces(self, gid: Any, t: PackedTrace) -> None:
-        key = (len(t.channels), t.chunk_len)
+        key = (len(t.channels), t.chunk_len, t.codec)
         if key not in self.dcpls:
             dcpl = h5p.create(h5p.DATASET_CREATE)
-            dcpl.set_chunk(key)
-            dcpl.set_shuffle()
-            dcpl.set_deflate(DEFLATE_LEVEL)
+            dcpl.set_chunk(key[:2])
+            if t.codec == "lz4":  # Blosc's own shuffle and LZ4 (hdf5plugin's cd_values)
+                load_filters()
+                opts = (0, 0, 0, 0, BLOSC_LEVEL, 1, 1)  # typesize, chunk bytes: set_local
+                dcpl.set_filter(BLOSC_FILTER, h5z.FLAG_OPTIONAL, opts)
+            else:
+                dcpl.set_shuffle()
+                dcpl.set_deflate(DEFLATE_LEVEL)
             dcpl.set_obj_track_times(False)
             self.dcpls[key] = dcpl
         ftype = h5t.IEEE_F32LE if t.dtype == "float32" else h5t.IEEE_F64LE
