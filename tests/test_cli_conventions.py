@@ -23,7 +23,7 @@ from typer.testing import CliRunner
 
 from ehbench import __version__, console, store
 from ehbench.cli import app
-from ehbench.cli.studies import AUTO_SERIAL_HELP_S
+from ehbench.cli.studies import WORKER_START_HELP_S
 from ehbench.study import schedule
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -106,9 +106,9 @@ def test_noise_check_catches_typer_default_markup():
 
 
 def test_run_help_is_true_to_auto_jobs():
-    assert AUTO_SERIAL_HELP_S == schedule.AUTO_SERIAL_S
+    assert WORKER_START_HELP_S == schedule.WORKER_START_S
     text = " ".join(_invoke("run", "--help").stdout.split())
-    assert f"under {schedule.AUTO_SERIAL_S:g} s" in text and "on all cores;" not in text
+    assert f"start-up ({schedule.WORKER_START_S:g} s)" in text and "on all cores;" not in text
     assert "[default: results/<spec name>.h5]" in text
 
 

@@ -19,9 +19,9 @@ from ehbench.cli._app import (
     out_opt,
 )
 
-#: ``-j 0`` runs in this process below this estimated kernel time [s]
-#: (ehbench.study.schedule.AUTO_SERIAL_S; tests/test_cli_conventions.py keeps them equal)
-AUTO_SERIAL_HELP_S = 3.0
+#: ``-j 0`` uses the cores when the kernel time they save exceeds this start-up [s]
+#: (ehbench.study.schedule.WORKER_START_S; tests/test_cli_conventions.py keeps them equal)
+WORKER_START_HELP_S = 1.0
 
 OutOpt = Annotated[Path | None, out_opt("Results file (.h5) [default: results/<spec name>.h5].")]
 JobsOpt = Annotated[
@@ -30,8 +30,9 @@ JobsOpt = Annotated[
         "-j",
         "--jobs",
         metavar="N",
-        help=f"Workers: N; -1 all cores, -2 all but one; 0 auto: all cores, or this process "
-        f"alone when the estimated kernel time is under {AUTO_SERIAL_HELP_S:g} s.",
+        help=f"Workers: N; -1 all cores, -2 all but one; 0 auto: all cores when the "
+        f"estimated kernel time they save exceeds the workers' start-up "
+        f"({WORKER_START_HELP_S:g} s), else this process alone.",
     ),
 ]
 ForceOpt = Annotated[

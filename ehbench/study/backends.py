@@ -7,9 +7,10 @@ tcp://host:8786`` it connects to a running cluster, whose workers decide the par
 (``-j`` is ignored). Either way each task, a chunk of ``(run_id, Case)`` and the trace
 options, goes to a worker as a future, at most two per worker in flight, and the
 :class:`ehbench.store.RunResult` lists stream back as they finish (:func:`windowed`); only
-the parent writes the results file. While they stream, Ctrl-C and SIGTERM only set a flag
-that the stream checks between waits (:class:`Interrupts`), so that the KeyboardInterrupt
-is raised in ehbench's own code and nowhere else. The workers must run the same
+the parent writes the results file (the loky side: :mod:`ehbench.study.loky_stream`). While
+they stream, Ctrl-C and SIGTERM only set a flag that the stream checks between waits
+(:class:`Interrupts`), so that the KeyboardInterrupt is raised in ehbench's own code and
+nowhere else. The workers must run the same
 ehbench: :meth:`DaskPool.start` compares a hash of every ``ehbench/**/*.py`` on each worker
 with the parent's and refuses a mismatch. ``docs/distributed.md`` shows how to run on a
 cluster.
@@ -17,16 +18,14 @@ cluster.
 
 from __future__ import annotations
 
-import concurrent.futures
 import contextlib
-import functools
 import hashlib
 import itertools
 import logging
 import signal
 import threading
 import warnings
-from collections.abc import Callable, Generator, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -134,7 +133,7 @@ class DaskPool:
         return max(1, sum(self.client.nthreads().values()))
 
     def stream(
-        self, fn: Callable[..., Any], tasks: Sequence[tuple[Any, ...]]
+        self, fn: Callable[..., Any], tasks: Iterable[tuple[Any, ...]]
     ) -> Generator[Any, None, None]:
         """``fn(*task)`` for each task on the cluster, results as they finish (unordered),
         at most two tasks per worker in flight. Closing the generator cancels the rest."""
@@ -215,7 +214,7 @@ POLL_S = 0.1  #: longest wait for a result before looking for a Ctrl-C [s]
 def windowed(
     submit: Callable[..., Any],
     wait_any: Callable[[list[Any], float], None],
-    tasks: Sequence[tuple[Any, ...]],
+    tasks: Iterable[tuple[Any, ...]],
     window: int,
 ) -> Generator[Any, None, None]:
     """Results of ``submit(*task)`` futures as they finish, at most ``window`` in flight.
@@ -240,39 +239,6 @@ def windowed(
         finally:
             for f in pending:
                 f.cancel()
-
-
-_ONE_THREAD = {v: "1" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
-
-
-def _worker_init() -> None:
-    """A loky worker ignores Ctrl-C from its first instant: the parent stops the pool."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _wait_cf(pending: list[Any], timeout: float) -> None:
-    concurrent.futures.wait(pending, timeout=timeout, return_when="FIRST_COMPLETED")
-
-
-def loky_stream(
-    fn: Callable[..., Any], tasks: Sequence[tuple[Any, ...]], n_jobs: int
-) -> Generator[Any, None, None]:
-    """``fn(*task)`` on ``n_jobs`` loky worker processes of this machine (joblib's reusable
-    executor, single-threaded BLAS, kept warm between runs), results as they finish. A stream
-    closed early (Ctrl-C, --fail-fast, a dead worker) kills the workers."""
-    from joblib.externals.loky import get_reusable_executor
-
-    executor = get_reusable_executor(
-        max_workers=n_jobs, timeout=300, initializer=_worker_init, env=_ONE_THREAD
-    )
-    complete = False
-    try:
-        submit = functools.partial(executor.submit, fn)
-        yield from windowed(submit, _wait_cf, tasks, 2 * n_jobs)
-        complete = True
-    finally:
-        if not complete:
-            executor.shutdown(wait=True, kill_workers=True)
 
 
 @contextlib.contextmanager

@@ -15,7 +15,10 @@ from ehbench.sim.case import Case
 #: sample], measured on the two-core development machine.
 COST_RK4_SUBSTEP = 0.35e-6
 COST_REFERENCE_SAMPLE = 1.0e-3
-AUTO_SERIAL_S = 3.0  #: -j auto runs in this process below this much estimated kernel time [s]
+#: What a pool of workers costs before its first case [s]: each worker imports numpy, scipy,
+#: numba and ehbench and loads the kernels from numba's cache, all in parallel (and while
+#: the parent expands the cases: :func:`ehbench.study.loky_stream.prestart`).
+WORKER_START_S = 1.0
 TASK_S = 0.5  #: a task (chunk of cases) aims at no more than this kernel time [s]
 TASKS_PER_WORKER = 4  #: at least this many tasks per worker, for balance at the end
 
@@ -30,17 +33,30 @@ def estimate_s(case: Case) -> float:
     return samples * case.sim.substeps * COST_RK4_SUBSTEP
 
 
-def resolve_jobs(requested: int, cases: Sequence[Case]) -> int:
-    """Workers to use: N; -1 all cores (-2 all but one, ...); 0 auto (all cores unless the
-    estimated kernel time is too short to pay for starting a pool)."""
+def pays(kernel_s: float, cores: int) -> bool:
+    """Whether a pool of ``cores`` workers finishes ``kernel_s`` of estimated kernel time
+    sooner than this process alone: WORKER_START_S + kernel_s / cores < kernel_s, i.e. the
+    kernel time saved exceeds the workers' start-up."""
+    return cores > 1 and kernel_s * (1 - 1 / cores) > WORKER_START_S
+
+
+def jobs_for(requested: int, n_cases: int, kernel_s: float) -> int:
+    """Workers to use for ``n_cases`` of ``kernel_s`` estimated kernel time in all: N; -1 all
+    cores (-2 all but one, ...); 0 auto (all cores when they pay for their start-up,
+    :func:`pays`; else this process)."""
     cores = joblib.cpu_count()
     if requested > 0:
         n = requested
     elif requested < 0:
         n = max(1, cores + 1 + requested)
     else:
-        n = 1 if sum(map(estimate_s, cases)) < AUTO_SERIAL_S else cores
-    return max(1, min(n, len(cases)))
+        n = cores if pays(kernel_s, cores) else 1
+    return max(1, min(n, n_cases))
+
+
+def resolve_jobs(requested: int, cases: Sequence[Case]) -> int:
+    """:func:`jobs_for` the cases (their estimated kernel times summed)."""
+    return jobs_for(requested, len(cases), sum(map(estimate_s, cases)))
 
 
 def resolve_chunk(requested: int, cases: Sequence[Case], n_jobs: int) -> int:
