@@ -48,8 +48,9 @@ def warm_up(case: Case | None) -> bool:
     """In a worker: import what a chunk needs and load the kernels by simulating
     WARMUP_SAMPLES samples of ``case``; True if that ran (a failure is no error here: the
     real cases report their own)."""
+    from ehbench import store  # noqa: F401 - with evaluate, what run_chunk imports
     from ehbench.core import numba_cache
-    from ehbench.study import runner  # noqa: F401 - the imports of run_chunk
+    from ehbench.sim import evaluate  # noqa: F401
 
     numba_cache.silence()
     if case is None:
