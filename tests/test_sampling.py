@@ -119,6 +119,33 @@ def test_samples_are_a_pure_function_of_group_seed_and_n(tmp_path):
     assert np.array_equal(longer[:6], a)  # a larger n extends the sample
 
 
+def test_blocked_draws_are_bitwise_one_draw(tmp_path, monkeypatch):
+    """Monte Carlo columns are drawn in blocks (bounded temporaries); the values are the
+    bits of one vectorised draw of the whole column, for every distribution, across block
+    edges and a short last block (negative control: another seed differs)."""
+    from ehbench.study import sampling
+
+    (group,) = parse_groups(_mc(tmp_path, n=1001))
+    whole = group.design.matrix()
+    monkeypatch.setattr(sampling, "MC_BLOCK", 64)
+    blocked = group.design.matrix()
+    assert np.array_equal(whole.view(np.int64), blocked.view(np.int64))
+    for j, d in enumerate(group.design.dists):
+        one = d.ppf(open_uniform(key_stream(group.design.seed, d.key), 1001))
+        assert np.array_equal(np.asarray(one).view(np.int64), blocked[:, j].view(np.int64))
+    other = sampling.monte_carlo_matrix(group.design.dists, 1001, group.design.seed + 1)
+    assert not np.array_equal(other, blocked)
+
+
+def test_iter_expand_yields_the_cases_of_expand_one_at_a_time(tmp_path):
+    from ehbench.study.groups import iter_expand
+
+    spec = _mc(tmp_path, n=30)
+    it = iter_expand(spec)
+    assert iter(it) is it and not isinstance(it, list)
+    assert [c.listing() for c in it] == [c.listing() for c in expand(spec)]
+
+
 def test_a_key_added_leaves_the_other_columns_unchanged(tmp_path):
     a = _matrix(tmp_path)
     text = (

@@ -1,4 +1,5 @@
-"""Study expansion: a spec's ``groups`` -> the list of cases to run (pure functions).
+"""Study expansion: a spec's ``groups`` -> the cases to run (pure functions): one at a time
+(:func:`iter_expand`, a generator) or as a list (:func:`expand`).
 
 A study is the spec's base case plus named groups. Each group varies dotted keys of the case
 (``controller.k_o``, ``controller.model.beta_e``, ``rig.specimen.K_s``, ``sim.Ts``, ...)
@@ -25,6 +26,7 @@ import itertools
 import json
 import math
 import re
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -224,40 +226,62 @@ def count(group: Group) -> int:
     return sizes[0] if group.mode == "zip" else sum(sizes)
 
 
-def assignments(group: Group) -> list[tuple[tuple[Axis, int], ...]]:
-    """The (axis, value index) tuples of each case of a group, in order."""
+def iter_assignments(group: Group) -> Iterator[tuple[tuple[Axis, int], ...]]:
+    """The (axis, value index) tuples of each case of a group, in order, one at a time."""
     axes = group.axes
     if not axes:
-        return [()]
+        yield ()
+        return
     if group.mode == "grid":
         ranges = [range(len(a.values)) for a in axes]
-        return [tuple(zip(axes, idx, strict=True)) for idx in itertools.product(*ranges)]
-    if group.mode == "zip":
-        return [tuple((a, j) for a in axes) for j in range(len(axes[0].values))]
-    return [((a, j),) for a in axes for j in range(len(a.values))]
+        for idx in itertools.product(*ranges):
+            yield tuple(zip(axes, idx, strict=True))
+    elif group.mode == "zip":
+        for j in range(len(axes[0].values)):
+            yield tuple((a, j) for a in axes)
+    else:
+        for a in axes:
+            for j in range(len(a.values)):
+                yield ((a, j),)
 
 
-def expand(spec: Spec) -> list[StudyCase]:
-    """Every listed case of the spec, group by group (the base case alone without groups)."""
+def assignments(group: Group) -> list[tuple[tuple[Axis, int], ...]]:
+    """The (axis, value index) tuples of each case of a group, in order."""
+    return list(iter_assignments(group))
+
+
+def iter_expand(spec: Spec) -> Iterator[StudyCase]:
+    """Every listed case of the spec, group by group (the base case alone without groups),
+    built one at a time: memory stays flat in the number of cases (a sampled group holds
+    its design matrix, 8 bytes a value, and builds each case from its row when asked).
+    The size is checked (:func:`check_size`) and the groups parsed before the first case
+    is yielded, so a bad spec fails before anything runs."""
     check_size(spec)  # before any group is parsed: a sampled one draws its design
     groups = parse_groups(spec)
     blocks = parse_controllers(spec)
     if not groups:
         base = dataclasses.replace(spec.base, label=BASE_STUDY)
-        return [StudyCase(BASE_STUDY, 0, BASE_STUDY, (), (), base, base.run_id())]
+        return iter([StudyCase(BASE_STUDY, 0, BASE_STUDY, (), (), base, base.run_id())])
     total = sum(count(g) for g in groups)
     if total > spec.max_cases:  # the raw count agrees; kept as the guard of record
         raise spec.error("groups", f"expand to {total} cases, more than the limit of "
                          f"{spec.max_cases} (--max-cases N raises it)")  # fmt: skip
-    out: list[StudyCase] = []
+    return _cases(spec, blocks, groups)
+
+
+def _cases(spec: Spec, blocks: dict, groups: tuple[Group, ...]) -> Iterator[StudyCase]:
     for group in groups:
         bases: dict[tuple, Case] = {}  # memo: structural values -> the group's base case
-        for position, assign in enumerate(assignments(group)):
-            out.append(_study_case(spec, blocks, group, position, assign, bases))
-    return out
+        for position, assign in enumerate(iter_assignments(group)):
+            yield _study_case(spec, blocks, group, position, assign, bases)
 
 
-def unique_cases(cases: list[StudyCase]) -> list[StudyCase]:
+def expand(spec: Spec) -> list[StudyCase]:
+    """Every listed case of the spec, group by group, as a list (:func:`iter_expand`)."""
+    return list(iter_expand(spec))
+
+
+def unique_cases(cases: Iterable[StudyCase]) -> list[StudyCase]:
     """The first listing of each run id, in order (a case listed twice runs once)."""
     seen: dict[str, StudyCase] = {}
     for c in cases:

@@ -21,6 +21,7 @@ import dataclasses
 import json
 import math
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -53,6 +54,7 @@ GSA_KEYS = (*COMMON_KEYS, "method", "bounds", "levels", "second_order")
 DEFAULT_METRICS = ("overshoot_pct", "rise_time_s", "settling_time_s", "peak_current_mA")
 DEFAULT_LEVELS = 4  #: Morris grid levels
 _U53 = float(2**53)
+MC_BLOCK = 1 << 16  #: Monte Carlo samples drawn and transformed at once
 
 
 @dataclass(frozen=True)
@@ -131,6 +133,13 @@ class Design:
             return monte_carlo_matrix(self.dists, self.n, self.seed)
         return sensitivity_matrix(self)
 
+    def columns(self) -> list[np.ndarray]:
+        """The matrix's columns (for Monte Carlo drawn one by one: no stacked copy)."""
+        if self.kind == "monte_carlo":
+            return [monte_carlo_column(d, self.n, self.seed) for d in self.dists]
+        x = sensitivity_matrix(self)
+        return [np.array(x[:, j]) for j in range(x.shape[1])]
+
 
 # --- the samples (pure functions) --------------------------------------------------------
 
@@ -147,9 +156,21 @@ def open_uniform(rng: np.random.Generator, n: int) -> np.ndarray:
     return (rng.integers(0, 2**53, size=n, dtype=np.int64) + 0.5) / _U53
 
 
+def monte_carlo_column(dist: Distribution, n: int, seed: int) -> np.ndarray:
+    """n samples of ``dist`` on the stream of its key, vectorised in blocks of MC_BLOCK
+    draws (the ppf's temporaries stay small; the values are bitwise those of one draw of
+    n: the uniforms are consecutive draws of one stream and the ppf is elementwise)."""
+    rng = key_stream(seed, dist.key)
+    out = np.empty(n, dtype=np.float64)
+    for start in range(0, n, MC_BLOCK):
+        k = min(MC_BLOCK, n - start)
+        out[start : start + k] = dist.ppf(open_uniform(rng, k))
+    return out
+
+
 def monte_carlo_matrix(dists: tuple[Distribution, ...], n: int, seed: int) -> np.ndarray:
     """(n, len(dists)) samples, column j from ``dists[j]`` on the stream of its key."""
-    cols = [d.ppf(open_uniform(key_stream(seed, d.key), n)) for d in dists]
+    cols = [monte_carlo_column(d, n, seed) for d in dists]
     return np.column_stack(cols) if cols else np.empty((n, 0))
 
 
@@ -413,13 +434,42 @@ def _bounds(
     return (lo, hi), scale
 
 
+class Column(Sequence):
+    """The sampled values of one key: a float64 array, each value made a Scale factor
+    (``scale``) or an SIValue when indexed (a case built from its row holds no more than
+    its own values: 8 bytes a sample otherwise)."""
+
+    def __init__(self, values: np.ndarray, scale: bool) -> None:
+        self.array = np.ascontiguousarray(values, dtype=np.float64)
+        self.array.flags.writeable = False
+        self.scale = scale
+
+    def __len__(self) -> int:
+        return int(self.array.shape[0])
+
+    def __getitem__(self, j: Any) -> Any:
+        if isinstance(j, slice):
+            return tuple(self[k] for k in range(*j.indices(len(self))))
+        v = float(self.array[j])
+        return Scale(v) if self.scale else SIValue(v)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Column):
+            return NotImplemented
+        return self.scale == other.scale and np.array_equal(self.array, other.array)
+
+    def __hash__(self) -> int:
+        return hash((self.scale, self.array.tobytes()))
+
+    def __repr__(self) -> str:
+        return f"Column({len(self)} {'factors' if self.scale else 'values'})"
+
+
 def _axes(spec: Spec, path: str, design: Design) -> tuple[Axis, ...]:
     """The zip axes of a design: column j of the matrix (Scale factors where ``scale``)."""
-    x = design.matrix()
+    columns = design.columns()
     where = "sample" if design.kind == "monte_carlo" else "bounds"
-    axes = []
-    for j, (key, scale) in enumerate(zip(design.keys, design.scale, strict=True)):
-        col = [float(v) for v in x[:, j]]
-        values = tuple(Scale(v) for v in col) if scale else tuple(SIValue(v) for v in col)
-        axes.append(Axis(key, values, f"{path}.{where}.{key}", ""))
-    return tuple(axes)
+    return tuple(
+        Axis(key, Column(col, scale), f"{path}.{where}.{key}", "")  # type: ignore[arg-type]
+        for key, scale, col in zip(design.keys, design.scale, columns, strict=True)
+    )
