@@ -25,6 +25,7 @@ import dataclasses
 import itertools
 import json
 import math
+import os
 import re
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -199,9 +200,39 @@ def raw_count(body: Any) -> int:
     return math.prod(sizes) if mode == "grid" else max(sizes) if mode == "zip" else sum(sizes)
 
 
+#: Memory a run keeps per listed case in the parent (its case, listing and table rows):
+#: about 5 kB measured on the Monte Carlo benchmark spec, with a margin for the tables
+#: built at a commit [bytes]
+PARENT_BYTES_PER_CASE = 8_000
+MEMORY_SHARE = 0.5  #: a study may plan to use at most this share of the physical memory
+
+
+def physical_memory() -> int:
+    """This machine's physical memory [bytes] (0 where the OS does not say)."""
+    try:
+        return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return 0
+
+
+def check_memory(spec: Spec, total: int) -> None:
+    """SpecError, at once, when ``total`` listed cases would need more memory in the parent
+    than MEMORY_SHARE of this machine's (PARENT_BYTES_PER_CASE each)."""
+    mem = physical_memory()
+    need = total * PARENT_BYTES_PER_CASE
+    if mem and need > MEMORY_SHARE * mem:
+        raise spec.error(
+            "groups", f"expand to {total} cases; a run keeps about "
+            f"{PARENT_BYTES_PER_CASE // 1000} kB per listed case in memory, {need / 1e9:.0f} GB "
+            f"in all, more than half of this machine's {mem / 1e9:.0f} GB: split the study "
+            f"into several specs (or fewer cases)",
+        )  # fmt: skip
+
+
 def check_size(spec: Spec) -> int:
     """The number of cases the spec's groups expand to, counted before anything is built;
-    SpecError naming the count and the limit (``spec.max_cases``) when it is larger."""
+    SpecError naming the count and the limit (``spec.max_cases``) when it is larger, or
+    the memory it would need when that is more than the machine has (:func:`check_memory`)."""
     raw = spec.doc.get("groups")
     if not isinstance(raw, dict):
         return 1
@@ -213,6 +244,7 @@ def check_size(spec: Spec) -> int:
             "groups", f"expand to {total} cases, more than the limit of {spec.max_cases} "
             f"(groups.{name}: {sizes[name]}; --max-cases N raises the limit)",
         )  # fmt: skip
+    check_memory(spec, total)
     return total
 
 
