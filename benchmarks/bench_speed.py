@@ -1,0 +1,196 @@
+"""The figures of "both cores by default, the store and scheduler out of the kernel's way"
+in one run, each beside its target. Printed, not asserted:
+
+- kernel: ``simulate(case)`` of the 200-case study's base (paper rig, NLC, 1 s at 1 kHz,
+  10 RK4 substeps) in this process, best of 20 [ms per simulated second];
+- ``-j 2`` / ``-j 1`` speed-up on the 200 cases of ``bench_study``: *cold* (``ehbench run``
+  in a fresh process: interpreter, imports, worker start and numba cache load included) and
+  *warm* (``run_study`` in this process after a warm-up, loky's workers loaded); the -j 1
+  and -j 2 runs alternate and each figure is the best of its repeats (targets >= 1.6x cold,
+  >= 1.85x warm);
+- store overhead of the warm -j 1 run at the defaults (traces kept): compression in the
+  worker + journal and HDF5 writes in the parent + commits, as % of the summed kernel time
+  (target <= 10 %);
+- 10,000 Monte Carlo cases of ``bench_scale`` (0.3 s each), metrics only (``--traces
+  none``), ``ehbench run -j 2`` in a fresh process: cases/s end to end and as % of twice the
+  single-core ``evaluate`` throughput (target >= 90 %);
+- the parent's peak resident memory while the Monte Carlo spec's cases are expanded, at
+  1e4 and 1e6 cases (a fresh process streams ``iter_expand``; for 1e6 the design is drawn
+  whole and the first EXPAND_BUILT cases are built, the generator holding one at a time:
+  ``EHBENCH_EXPAND_ALL=1`` builds all 1e6, about ten minutes); target: within 50 MB.
+
+``EHBENCH_SPEED_REPEAT`` (default 3) sets the repeats. The load average is printed: on a
+shared machine the speed-ups are those of the cores this process actually got.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+os.environ.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".numba_cache"))
+sys.path.insert(0, str(HERE))
+
+import bench_scale  # noqa: E402 - the Monte Carlo spec and its fresh-process runner
+import bench_study  # noqa: E402 - the 200-case spec and its cold / warm runners
+
+REPEAT = int(os.environ.get("EHBENCH_SPEED_REPEAT", "3"))
+MC_CASES = 10_000
+EXPAND_SIZES = (10_000, 1_000_000)
+EXPAND_BUILT = 20_000  #: cases built of the 1e6 expansion (all with EHBENCH_EXPAND_ALL=1)
+TARGETS = {"cold": 1.6, "warm": 1.85, "store_pct": 10.0, "mc_pct": 90.0, "mem_MB": 50.0}
+
+EXPAND_SCRIPT = """
+import json, resource, sys, time
+from ehbench.study.groups import iter_expand
+from ehbench.study.spec import load_spec
+import scipy.stats, scipy.special  # imported before the baseline: not the expansion's
+spec = load_spec(sys.argv[1], max_cases=10**8)
+limit = int(sys.argv[2])
+def rss():
+    return int(open("/proc/self/status").read().split("VmRSS:")[1].split()[0]) * 1024
+before = rss()
+t0 = time.perf_counter()
+k = 0
+for case in iter_expand(spec):
+    k += 1
+    if k >= limit:
+        break
+dt = time.perf_counter() - t0
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+print(json.dumps({"built": k, "s": dt, "before": before, "peak": peak}))
+"""
+
+
+def kernel_ms_per_sim_s(spec_path: Path) -> float:
+    """Best of 20 ``simulate`` of the study's base case [ms per simulated second]."""
+    from ehbench.sim.simulate import simulate
+    from ehbench.study.spec import load_spec
+
+    case = load_spec(spec_path).base
+    simulate(case)  # numba loaded
+    best = math.inf
+    for _ in range(20):
+        t0 = time.perf_counter()
+        simulate(case)
+        best = min(best, time.perf_counter() - t0)
+    return 1e3 * best / case.sim.duration
+
+
+def speedups(spec_path: Path, tmp: Path) -> dict[str, float]:
+    """Cold and warm -j1 / -j2 walls, alternated, best of REPEAT each; the warm -j1 run's
+    store overhead."""
+    from ehbench.study.runner import RunOptions, run_study
+    from ehbench.study.spec import load_spec
+
+    spec = load_spec(spec_path)
+    cold = {1: math.inf, 2: math.inf}
+    for _ in range(REPEAT):
+        for j in (1, 2):
+            cold[j] = min(cold[j], bench_study._cold(spec_path, tmp / f"c{j}.h5", j, repeat=1))
+    warm: dict[int, tuple[float, object]] = {1: (math.inf, None), 2: (math.inf, None)}
+    for j in (1, 2):  # warm-ups: numba loaded here, loky's workers started
+        run_study(spec, tmp / f"w{j}.h5", RunOptions(n_jobs=j, force=True))
+    for _ in range(REPEAT):
+        for j in (1, 2):
+            t0 = time.perf_counter()
+            s = run_study(spec, tmp / f"w{j}.h5", RunOptions(n_jobs=j, force=True))
+            wall = time.perf_counter() - t0
+            if wall < warm[j][0]:
+                warm[j] = (wall, s)
+    s1 = warm[1][1]
+    store = s1.pack_s + s1.parent_s + s1.commit_s  # type: ignore[attr-defined]
+    return {
+        "cold_j1_s": cold[1], "cold_j2_s": cold[2], "cold_speedup": cold[1] / cold[2],
+        "warm_j1_s": warm[1][0], "warm_j2_s": warm[2][0], "warm_speedup": warm[1][0] / warm[2][0],
+        "store_pct": 100 * store / s1.kernel_s,  # type: ignore[attr-defined]
+        "pack_pct": 100 * s1.pack_s / s1.kernel_s,  # type: ignore[attr-defined]
+        "parent_pct": 100 * s1.parent_s / s1.kernel_s,  # type: ignore[attr-defined]
+        "commit_pct": 100 * s1.commit_s / s1.kernel_s,  # type: ignore[attr-defined]
+    }  # fmt: skip
+
+
+def monte_carlo(tmp: Path) -> dict[str, float]:
+    """10k Monte Carlo cases, metrics only, -j 2 end to end against 2x single core."""
+    spec_path = tmp / "mc.yaml"
+    spec_path.write_text(bench_scale.SPEC.format(n=MC_CASES, duration=bench_scale.DURATION_S))
+    k = bench_scale.kernel_throughput(spec_path)
+    r = bench_scale.run_once(spec_path, tmp / "mc.h5", "none", MC_CASES)
+    return {
+        "mc_kernel_cases_per_s": k,
+        "mc_cases_per_s": r["cases_per_s"],
+        "mc_pct": 100 * r["cases_per_s"] / (2 * k),
+        "mc_runner_pct": 100 * r["runner_cases_per_s"] / (2 * k),
+        "mc_peak_parent_MB": r["peak_parent_MB"],
+    }
+
+
+def expansion_memory(tmp: Path) -> dict[str, float]:
+    """Peak RSS of a fresh process streaming the expansion, per size [MB]."""
+    out: dict[str, float] = {}
+    script = tmp / "expand.py"
+    script.write_text(EXPAND_SCRIPT)
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    for n in EXPAND_SIZES:
+        path = tmp / f"expand_{n}.yaml"
+        path.write_text(bench_scale.SPEC.format(n=n, duration=bench_scale.DURATION_S))
+        limit = n if os.environ.get("EHBENCH_EXPAND_ALL") == "1" else min(n, EXPAND_BUILT)
+        done = subprocess.run([sys.executable, str(script), str(path), str(limit)],
+                              capture_output=True, text=True, env=env, check=True)  # fmt: skip
+        r = json.loads(done.stdout.strip().splitlines()[-1])
+        out[f"expand_{n}_built"] = r["built"]
+        out[f"expand_{n}_ms_per_case"] = 1e3 * r["s"] / r["built"]
+        out[f"expand_{n}_peak_MB"] = r["peak"] / 1e6
+        out[f"expand_{n}_growth_MB"] = (r["peak"] - r["before"]) / 1e6
+    return out
+
+
+def main() -> dict[str, float]:
+    """Run the benchmark, print its figures beside their targets and return them."""
+    tmp = Path(tempfile.mkdtemp(prefix="ehbench-speed-"))
+    spec_path = tmp / "bench.yaml"
+    spec_path.write_text(bench_study.SPEC)
+    fig: dict[str, float] = {"load_before": os.getloadavg()[0]}
+    fig["kernel_ms_per_sim_s"] = kernel_ms_per_sim_s(spec_path)
+    fig.update(speedups(spec_path, tmp))
+    fig.update(monte_carlo(tmp))
+    fig.update(expansion_memory(tmp))
+    fig["load_after"] = os.getloadavg()[0]
+    t = TARGETS
+    lo, hi = EXPAND_SIZES
+    grow = fig[f"expand_{hi}_peak_MB"] - fig[f"expand_{lo}_peak_MB"]
+    fig["expand_growth_MB"] = grow
+    lines = [
+        f"load average {fig['load_before']:.2f} before, {fig['load_after']:.2f} after, "
+        f"on {os.cpu_count()} cpus; best of {REPEAT}",
+        f"kernel: {fig['kernel_ms_per_sim_s']:.2f} ms per simulated second",
+        f"-j2/-j1 on 200 cases, cold: {fig['cold_speedup']:.2f}x ({fig['cold_j1_s']:.2f} s / "
+        f"{fig['cold_j2_s']:.2f} s; target >= {t['cold']}x)",
+        f"-j2/-j1 on 200 cases, warm: {fig['warm_speedup']:.2f}x ({fig['warm_j1_s']:.2f} s / "
+        f"{fig['warm_j2_s']:.2f} s; target >= {t['warm']}x)",
+        f"store overhead, -j1, traces kept (defaults): {fig['store_pct']:.1f} % of the kernel "
+        f"time (compression {fig['pack_pct']:.1f} %, journal + HDF5 writes "
+        f"{fig['parent_pct']:.1f} %, commits {fig['commit_pct']:.1f} %; target <= "
+        f"{t['store_pct']:g} %)",
+        f"10k Monte Carlo, metrics only, -j2 end to end: {fig['mc_cases_per_s']:.0f} cases/s "
+        f"= {fig['mc_pct']:.0f} % of 2 x {fig['mc_kernel_cases_per_s']:.0f} (single core; "
+        f"runner's own wall {fig['mc_runner_pct']:.0f} %; target >= {t['mc_pct']:g} %)",
+        f"parent peak memory, expansion only: {fig[f'expand_{lo}_peak_MB']:.0f} MB at {lo} "
+        f"cases, {fig[f'expand_{hi}_peak_MB']:.0f} MB at {hi} ({int(fig[f'expand_{hi}_built'])} "
+        f"built): +{grow:.0f} MB (target within {t['mem_MB']:g} MB); expansion "
+        f"{fig[f'expand_{lo}_ms_per_case']:.2f} ms/case",
+    ]
+    print("\n".join(lines), flush=True)
+    return fig
+
+
+if __name__ == "__main__":
+    main()
