@@ -158,37 +158,42 @@ def main() -> dict[str, float]:
     tmp = Path(tempfile.mkdtemp(prefix="ehbench-speed-"))
     spec_path = tmp / "bench.yaml"
     spec_path.write_text(bench_study.SPEC)
-    fig: dict[str, float] = {"load_before": os.getloadavg()[0]}
-    fig["kernel_ms_per_sim_s"] = kernel_ms_per_sim_s(spec_path)
-    fig.update(speedups(spec_path, tmp))
-    fig.update(monte_carlo(tmp))
-    fig.update(expansion_memory(tmp))
-    fig["load_after"] = os.getloadavg()[0]
     t = TARGETS
-    lo, hi = EXPAND_SIZES
-    grow = fig[f"expand_{hi}_peak_MB"] - fig[f"expand_{lo}_peak_MB"]
-    fig["expand_growth_MB"] = grow
-    lines = [
-        f"load average {fig['load_before']:.2f} before, {fig['load_after']:.2f} after, "
-        f"on {os.cpu_count()} cpus; best of {REPEAT}",
-        f"kernel: {fig['kernel_ms_per_sim_s']:.2f} ms per simulated second",
+    fig: dict[str, float] = {"load_before": os.getloadavg()[0]}
+    print(f"load average {fig['load_before']:.2f} on {os.cpu_count()} cpus; best of {REPEAT}")
+    fig["kernel_ms_per_sim_s"] = kernel_ms_per_sim_s(spec_path)
+    print(f"kernel: {fig['kernel_ms_per_sim_s']:.2f} ms per simulated second", flush=True)
+    fig.update(speedups(spec_path, tmp))
+    print(
         f"-j2/-j1 on 200 cases, cold: {fig['cold_speedup']:.2f}x ({fig['cold_j1_s']:.2f} s / "
-        f"{fig['cold_j2_s']:.2f} s; target >= {t['cold']}x)",
+        f"{fig['cold_j2_s']:.2f} s; target >= {t['cold']}x)\n"
         f"-j2/-j1 on 200 cases, warm: {fig['warm_speedup']:.2f}x ({fig['warm_j1_s']:.2f} s / "
-        f"{fig['warm_j2_s']:.2f} s; target >= {t['warm']}x)",
+        f"{fig['warm_j2_s']:.2f} s; target >= {t['warm']}x)\n"
         f"store overhead, -j1, traces kept (defaults): {fig['store_pct']:.1f} % of the kernel "
         f"time (compression {fig['pack_pct']:.1f} %, journal + HDF5 writes "
         f"{fig['parent_pct']:.1f} %, commits {fig['commit_pct']:.1f} %; target <= "
         f"{t['store_pct']:g} %)",
+        flush=True,
+    )
+    fig.update(monte_carlo(tmp))
+    print(
         f"10k Monte Carlo, metrics only, -j2 end to end: {fig['mc_cases_per_s']:.0f} cases/s "
         f"= {fig['mc_pct']:.0f} % of 2 x {fig['mc_kernel_cases_per_s']:.0f} (single core; "
         f"runner's own wall {fig['mc_runner_pct']:.0f} %; target >= {t['mc_pct']:g} %)",
+        flush=True,
+    )
+    fig.update(expansion_memory(tmp))
+    lo, hi = EXPAND_SIZES
+    grow = fig[f"expand_{hi}_peak_MB"] - fig[f"expand_{lo}_peak_MB"]
+    fig["expand_growth_MB"] = grow
+    print(
         f"parent peak memory, expansion only: {fig[f'expand_{lo}_peak_MB']:.0f} MB at {lo} "
         f"cases, {fig[f'expand_{hi}_peak_MB']:.0f} MB at {hi} ({int(fig[f'expand_{hi}_built'])} "
         f"built): +{grow:.0f} MB (target within {t['mem_MB']:g} MB); expansion "
-        f"{fig[f'expand_{lo}_ms_per_case']:.2f} ms/case",
-    ]
-    print("\n".join(lines), flush=True)
+        f"{fig[f'expand_{lo}_ms_per_case']:.2f} ms/case"
+    )
+    fig["load_after"] = os.getloadavg()[0]
+    print(f"load average {fig['load_after']:.2f} at the end", flush=True)
     return fig
 
 
