@@ -130,7 +130,8 @@ def run(
     from ehbench.store.layout import check_writable
     from ehbench.study.backends import check
     from ehbench.study.groups import check_size
-    from ehbench.study.runner import RunOptions, run_study
+    from ehbench.study.loky_stream import prestart_for
+    from ehbench.study.options import RunOptions
     from ehbench.study.spec import load_spec
 
     loaded = load_spec(spec, set_ or [], max_cases)
@@ -142,6 +143,8 @@ def run(
     check(backend, scheduler)
     target = out if out is not None else Path("results") / f"{loaded.name}.h5"
     check_writable(target, "-o" if out is not None else "output")
+    prestart_for(loaded, target, opts)  # the workers import while this process does
+    from ehbench.study.runner import run_study
 
     def _interrupt(*_: Any) -> None:
         raise KeyboardInterrupt

@@ -16,10 +16,15 @@ import dataclasses
 import functools
 import signal
 from collections.abc import Callable, Generator, Iterable
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from ehbench.sim.case import Case
 from ehbench.study.backends import windowed
+
+if TYPE_CHECKING:  # the spec side (pint, yaml)
+    from ehbench.study.options import RunOptions
+    from ehbench.study.spec import Spec
 
 _ONE_THREAD = {v: "1" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
 EXECUTOR_TIMEOUT_S = 300  #: idle loky workers exit after this long [s]
@@ -65,13 +70,45 @@ def warm_up(case: Case | None) -> bool:
     return True
 
 
+_warming: dict[str, Any] = {}  # the executor last warmed up and its warm-up futures
+
+
 def prestart(n_jobs: int, case: Case | None = None) -> list[concurrent.futures.Future]:
     """Start ``n_jobs`` loky workers now and give each a warm-up task (:func:`warm_up` on
-    ``case``); returns the warm-up futures (nothing needs to wait for them)."""
+    ``case``); returns the warm-up futures (nothing needs to wait for them). A second call
+    for the same executor while its warm-ups are still going adds none."""
     if n_jobs < 2:
         return []
     executor = _executor(n_jobs)
-    return [executor.submit(warm_up, case) for _ in range(n_jobs)]
+    if _warming.get("executor") is executor and not all(f.done() for f in _warming["futures"]):
+        return list(_warming["futures"])
+    futures = [executor.submit(warm_up, case) for _ in range(n_jobs)]
+    _warming.update(executor=executor, futures=futures)
+    return futures
+
+
+def prestart_for(spec: Spec, out: Path, options: RunOptions) -> None:
+    """Start the loky workers of a run of ``spec`` into ``out`` now if it will likely want
+    them: the auto -j of the spec's case count at its base case's estimated kernel time
+    (:func:`ehbench.study.schedule.jobs_for`), unless the output seems to hold every case
+    already (a resume with nothing to do starts no pool). Called by ``ehbench run`` right
+    after the spec is read (before the runner and numba are imported) and by
+    :func:`ehbench.study.runner.run_study`; the run decides again from its real cases."""
+    from ehbench import store
+    from ehbench.study.groups import check_size
+    from ehbench.study.schedule import estimate_s, jobs_for
+
+    if options.backend != "loky" or options.n_jobs == 1:
+        return
+    n = check_size(spec)
+    if not options.force and out.is_file():
+        try:
+            info = store.inspect_output(out)
+        except store.ResultsError:
+            info = None  # the run itself reports what is wrong with the file
+        if info is not None and len(info["runs"]) >= n:
+            return
+    prestart(jobs_for(options.n_jobs, n, n * estimate_s(spec.base)), spec.base)
 
 
 def loky_stream(

@@ -40,7 +40,7 @@ from ehbench.sim.verdict import run_verdict
 from ehbench.store import Journal, ResultsError, RunResult, TraceOptions
 from ehbench.store.layout import check_suffix
 from ehbench.study.backends import DaskPool, open_pool
-from ehbench.study.loky_stream import loky_stream, prestart
+from ehbench.study.loky_stream import loky_stream, prestart_for
 from ehbench.study.options import (
     Progress,
     RunError,
@@ -51,14 +51,7 @@ from ehbench.study.options import (
 )
 from ehbench.study.provenance import root_attrs, session_info
 from ehbench.study.resume import check_output, current, index_changed, recover, reusable
-from ehbench.study.schedule import (
-    chunk_sizes,
-    estimate_s,
-    jobs_for,
-    resolve_chunk,
-    resolve_jobs,
-    split,
-)
+from ehbench.study.schedule import chunk_sizes, resolve_chunk, resolve_jobs, split
 
 if TYPE_CHECKING:  # the spec side (pint, yaml) is not imported by the workers
     from ehbench.study.groups import StudyCase
@@ -185,7 +178,7 @@ def run_study(
     """Run every case of the spec that the output does not hold yet; see the module doc."""
     from ehbench.study.groups import expand, unique_cases
 
-    _prestart(spec, Path(out), options)  # the workers start while the cases are expanded
+    prestart_for(spec, Path(out), options)  # the workers start while the cases are expanded
     listed = expand(spec)
     unique = unique_cases(listed)
     out = Path(out)
@@ -200,25 +193,6 @@ def run_study(
         info, n_recovered = recover(out, spec, options.force, info, listings)
         plan = _plan(out, options, (listed, unique, listings), info, n_recovered, pool)
         return _run(spec, options, progress, plan, pool)
-
-
-def _prestart(spec: Spec, out: Path, options: RunOptions) -> None:
-    """Start the loky workers now if the run will likely want them: the auto -j of the
-    spec's case count at the base case's estimated kernel time, unless the output seems to
-    hold every case already (a resume with nothing to do starts no pool)."""
-    from ehbench.study.groups import check_size
-
-    if options.backend != "loky" or options.n_jobs == 1:
-        return
-    n = check_size(spec)
-    if not options.force and out.is_file():
-        try:
-            info = store.inspect_output(out)
-        except ResultsError:
-            info = None  # the run itself reports what is wrong with the file
-        if info is not None and len(info["runs"]) >= n:
-            return
-    prestart(jobs_for(options.n_jobs, n, n * estimate_s(spec.base)), spec.base)
 
 
 def _plan(
