@@ -50,7 +50,10 @@ TARGETS = {"cold": 1.6, "warm": 1.85, "store_pct": 10.0, "mc_pct": 90.0, "mem_MB
 
 EXPAND_SCRIPT = """
 import json, resource, sys, time
-from ehbench.study.groups import iter_expand
+try:
+    from ehbench.study.groups import iter_expand
+except ImportError:  # the code before streaming expansion (a before/after comparison)
+    from ehbench.study.groups import expand as iter_expand
 from ehbench.study.spec import load_spec
 import scipy.stats, scipy.special  # imported before the baseline: not the expansion's
 spec = load_spec(sys.argv[1], max_cases=10**8)
@@ -138,7 +141,7 @@ def expansion_memory(tmp: Path) -> dict[str, float]:
     out: dict[str, float] = {}
     script = tmp / "expand.py"
     script.write_text(EXPAND_SCRIPT)
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    env = dict(os.environ, PYTHONPATH=os.environ.get("PYTHONPATH") or str(ROOT))
     for n in EXPAND_SIZES:
         path = tmp / f"expand_{n}.yaml"
         path.write_text(bench_scale.SPEC.format(n=n, duration=bench_scale.DURATION_S))
