@@ -49,7 +49,7 @@ EXPAND_BUILT = 20_000  #: cases built of the 1e6 expansion (all with EHBENCH_EXP
 TARGETS = {"cold": 1.6, "warm": 1.85, "store_pct": 10.0, "mc_pct": 90.0, "mem_MB": 50.0}
 
 EXPAND_SCRIPT = """
-import json, resource, sys, time
+import json, sys, time
 try:
     from ehbench.study.groups import iter_expand
 except ImportError:  # the code before streaming expansion (a before/after comparison)
@@ -58,9 +58,13 @@ from ehbench.study.spec import load_spec
 import scipy.stats, scipy.special  # imported before the baseline: not the expansion's
 spec = load_spec(sys.argv[1], max_cases=10**8)
 limit = int(sys.argv[2])
-def rss():
-    return int(open("/proc/self/status").read().split("VmRSS:")[1].split()[0]) * 1024
-before = rss()
+def status(key):
+    return int(open("/proc/self/status").read().split(key + ":")[1].split()[0]) * 1024
+before = status("VmRSS")
+try:  # Linux: reset the peak (VmHWM) to the current resident set, imports and spec done
+    open("/proc/self/clear_refs", "w").write("5")
+except OSError:
+    pass
 t0 = time.perf_counter()
 k = 0
 for case in iter_expand(spec):
@@ -68,7 +72,7 @@ for case in iter_expand(spec):
     if k >= limit:
         break
 dt = time.perf_counter() - t0
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+peak = status("VmHWM")
 print(json.dumps({"built": k, "s": dt, "before": before, "peak": peak}))
 """
 
@@ -191,8 +195,10 @@ def main() -> dict[str, float]:
     fig["expand_growth_MB"] = grow
     print(
         f"parent peak memory, expansion only: {fig[f'expand_{lo}_peak_MB']:.0f} MB at {lo} "
-        f"cases, {fig[f'expand_{hi}_peak_MB']:.0f} MB at {hi} ({int(fig[f'expand_{hi}_built'])} "
-        f"built): +{grow:.0f} MB (target within {t['mem_MB']:g} MB); expansion "
+        f"cases (+{fig[f'expand_{lo}_growth_MB']:.0f} MB over the process with the spec "
+        f"read), {fig[f'expand_{hi}_peak_MB']:.0f} MB at {hi} "
+        f"(+{fig[f'expand_{hi}_growth_MB']:.0f} MB; {int(fig[f'expand_{hi}_built'])} built): "
+        f"{grow:+.0f} MB from {lo} to {hi} (target within {t['mem_MB']:g} MB); expansion "
         f"{fig[f'expand_{lo}_ms_per_case']:.2f} ms/case"
     )
     fig["load_after"] = os.getloadavg()[0]
