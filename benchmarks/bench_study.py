@@ -113,7 +113,7 @@ def main() -> dict[str, float]:
     fig.update(warm_j1_s=w1, warm_j2_s=w2, speedup=w1 / w2)
     print(
         f"warm (run_study, workers loaded): -j1 {w1:.2f} s, -j2 {w2:.2f} s, "
-        f"speed-up {w1 / w2:.2f}x  (target >= 1.7x)"
+        f"speed-up {w1 / w2:.2f}x  (target >= 1.85x)"
     )
 
     fig.update(_overhead(s1, n, ""))
