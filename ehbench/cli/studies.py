@@ -19,9 +19,9 @@ from ehbench.cli._app import (
     out_opt,
 )
 
-#: ``-j 0`` runs in this process below this estimated kernel time [s]
-#: (ehbench.study.schedule.AUTO_SERIAL_S; tests/test_cli_conventions.py keeps them equal)
-AUTO_SERIAL_HELP_S = 3.0
+#: ``-j 0`` uses the cores when the kernel time they save exceeds this start-up [s]
+#: (ehbench.study.schedule.WORKER_START_S; tests/test_cli_conventions.py keeps them equal)
+WORKER_START_HELP_S = 1.0
 
 OutOpt = Annotated[Path | None, out_opt("Results file (.h5) [default: results/<spec name>.h5].")]
 JobsOpt = Annotated[
@@ -30,8 +30,9 @@ JobsOpt = Annotated[
         "-j",
         "--jobs",
         metavar="N",
-        help=f"Workers: N; -1 all cores, -2 all but one; 0 auto: all cores, or this process "
-        f"alone when the estimated kernel time is under {AUTO_SERIAL_HELP_S:g} s.",
+        help=f"Workers: N; -1 all cores, -2 all but one; 0 auto: all cores when the "
+        f"estimated kernel time they save exceeds the workers' start-up "
+        f"({WORKER_START_HELP_S:g} s), else this process alone.",
     ),
 ]
 ForceOpt = Annotated[
@@ -109,6 +110,15 @@ def run(
         str, typer.Option("--channels", metavar="core|all", help="Channels to store.")
     ] = "core",
     float32: Annotated[bool, typer.Option("--float32", help="Store traces as float32.")] = False,
+    codec: Annotated[
+        str,
+        typer.Option(
+            "--codec",
+            metavar="lz4|zlib",
+            help="Trace codec: lz4 (Blosc, fast; plain h5py needs `import "
+            "hdf5plugin`) or zlib (any HDF5 reader).",
+        ),
+    ] = "lz4",  # fmt: skip
     chunk: Annotated[
         int, typer.Option("--chunk", metavar="N", help="Cases per task (0: auto).")
     ] = 0,
@@ -128,18 +138,21 @@ def run(
     from ehbench.store.layout import check_writable
     from ehbench.study.backends import check
     from ehbench.study.groups import check_size
-    from ehbench.study.runner import RunOptions, run_study
+    from ehbench.study.loky_stream import prestart_for
+    from ehbench.study.options import RunOptions
     from ehbench.study.spec import load_spec
 
     loaded = load_spec(spec, set_ or [], max_cases)
     check_size(loaded)  # before the output is touched
-    trace_opts = TraceOptions(traces, channels, float32)  # ValueError: reported (also=)
+    trace_opts = TraceOptions(traces, channels, float32, codec)  # ValueError: reported (also=)
     opts = RunOptions(n_jobs=jobs, force=force, fail_fast=fail_fast, traces=trace_opts,
                       chunk_size=chunk, commit_every=commit_every, backend=backend,
                       scheduler=scheduler, prune=prune)  # fmt: skip
     check(backend, scheduler)
     target = out if out is not None else Path("results") / f"{loaded.name}.h5"
     check_writable(target, "-o" if out is not None else "output")
+    prestart_for(loaded, target, opts)  # the workers import while this process does
+    from ehbench.study.runner import run_study
 
     def _interrupt(*_: Any) -> None:
         raise KeyboardInterrupt

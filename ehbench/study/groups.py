@@ -1,4 +1,5 @@
-"""Study expansion: a spec's ``groups`` -> the list of cases to run (pure functions).
+"""Study expansion: a spec's ``groups`` -> the cases to run (pure functions): one at a time
+(:func:`iter_expand`, a generator) or as a list (:func:`expand`).
 
 A study is the spec's base case plus named groups. Each group varies dotted keys of the case
 (``controller.k_o``, ``controller.model.beta_e``, ``rig.specimen.K_s``, ``sim.Ts``, ...)
@@ -25,7 +26,9 @@ import dataclasses
 import itertools
 import json
 import math
+import os
 import re
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -205,9 +208,39 @@ def raw_count(body: Any) -> int:
     return n * seed_count(body)  # a noise block repeats each case (ehbench.study.noise)
 
 
+#: Memory a run keeps per listed case in the parent (its case, listing and table rows):
+#: about 5 kB measured on the Monte Carlo benchmark spec, with a margin for the tables
+#: built at a commit [bytes]
+PARENT_BYTES_PER_CASE = 8_000
+MEMORY_SHARE = 0.5  #: a study may plan to use at most this share of the physical memory
+
+
+def physical_memory() -> int:
+    """This machine's physical memory [bytes] (0 where the OS does not say)."""
+    try:
+        return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return 0
+
+
+def check_memory(spec: Spec, total: int) -> None:
+    """SpecError, at once, when ``total`` listed cases would need more memory in the parent
+    than MEMORY_SHARE of this machine's (PARENT_BYTES_PER_CASE each)."""
+    mem = physical_memory()
+    need = total * PARENT_BYTES_PER_CASE
+    if mem and need > MEMORY_SHARE * mem:
+        raise spec.error(
+            "groups", f"expand to {total} cases; a run keeps about "
+            f"{PARENT_BYTES_PER_CASE // 1000} kB per listed case in memory, {need / 1e9:.0f} GB "
+            f"in all, more than half of this machine's {mem / 1e9:.0f} GB: split the study "
+            f"into several specs (or fewer cases)",
+        )  # fmt: skip
+
+
 def check_size(spec: Spec) -> int:
     """The number of cases the spec's groups expand to, counted before anything is built;
-    SpecError naming the count and the limit (``spec.max_cases``) when it is larger."""
+    SpecError naming the count and the limit (``spec.max_cases``) when it is larger, or
+    the memory it would need when that is more than the machine has (:func:`check_memory`)."""
     raw = spec.doc.get("groups")
     if not isinstance(raw, dict):
         return 1
@@ -219,6 +252,7 @@ def check_size(spec: Spec) -> int:
             "groups", f"expand to {total} cases, more than the limit of {spec.max_cases} "
             f"(groups.{name}: {sizes[name]}; --max-cases N raises the limit)",
         )  # fmt: skip
+    check_memory(spec, total)
     return total
 
 
@@ -232,44 +266,68 @@ def count(group: Group) -> int:
     return sizes[0] if group.mode == "zip" else sum(sizes)
 
 
-def assignments(group: Group) -> list[tuple[tuple[Axis, int], ...]]:
-    """The (axis, value index) tuples of each case of a group, in order."""
+def iter_assignments(group: Group) -> Iterator[tuple[tuple[Axis, int], ...]]:
+    """The (axis, value index) tuples of each case of a group, in order, one at a time."""
     axes = group.axes
     if not axes:
-        return [()]
+        yield ()
+        return
     if group.mode == "grid":
         ranges = [range(len(a.values)) for a in axes]
-        return [tuple(zip(axes, idx, strict=True)) for idx in itertools.product(*ranges)]
-    if group.mode == "zip":
-        return [tuple((a, j) for a in axes) for j in range(len(axes[0].values))]
-    return [((a, j),) for a in axes for j in range(len(a.values))]
+        for idx in itertools.product(*ranges):
+            yield tuple(zip(axes, idx, strict=True))
+    elif group.mode == "zip":
+        for j in range(len(axes[0].values)):
+            yield tuple((a, j) for a in axes)
+    else:
+        for a in axes:
+            for j in range(len(a.values)):
+                yield ((a, j),)
 
 
-def expand(spec: Spec) -> list[StudyCase]:
-    """Every listed case of the spec, group by group (the base case alone without groups)."""
+def assignments(group: Group) -> list[tuple[tuple[Axis, int], ...]]:
+    """The (axis, value index) tuples of each case of a group, in order."""
+    return list(iter_assignments(group))
+
+
+def iter_expand(spec: Spec) -> Iterator[StudyCase]:
+    """Every listed case of the spec, group by group (the base case alone without groups),
+    built one at a time: memory stays flat in the number of cases (a sampled group holds
+    its design matrix, 8 bytes a value, and builds each case from its row when asked).
+    The size is checked (:func:`check_size`) and the groups parsed before the first case
+    is yielded, so a bad spec fails before anything runs."""
     check_size(spec)  # before any group is parsed: a sampled one draws its design
     groups = parse_groups(spec)
     blocks = parse_controllers(spec)
     if not groups:
         base = dataclasses.replace(spec.base, label=BASE_STUDY)
-        return [StudyCase(BASE_STUDY, 0, BASE_STUDY, (), (), base, base.run_id())]
+        return iter([StudyCase(BASE_STUDY, 0, BASE_STUDY, (), (), base, base.run_id())])
     raw = spec.doc["groups"]
     total = sum(count(g) * seed_count(raw[g.name]) for g in groups)
     if total > spec.max_cases:  # the raw count agrees; kept as the guard of record
         raise spec.error("groups", f"expand to {total} cases, more than the limit of "
                          f"{spec.max_cases} (--max-cases N raises it)")  # fmt: skip
-    out: list[StudyCase] = []
+    return _cases(spec, blocks, groups)
+
+
+def _cases(spec: Spec, blocks: dict, groups: tuple[Group, ...]) -> Iterator[StudyCase]:
     for group in groups:
         bases: dict[tuple, Case] = {}  # memo: structural values -> the group's base case
         cases = (
             _study_case(spec, blocks, group, position, assign, bases)
-            for position, assign in enumerate(assignments(group))
+            for position, assign in enumerate(iter_assignments(group))
         )
-        out.extend(with_seeds(spec, parse_noise(spec, group.name, raw[group.name]), cases))
-    return out
+        yield from with_seeds(
+            spec, parse_noise(spec, group.name, spec.doc["groups"][group.name]), cases
+        )
 
 
-def unique_cases(cases: list[StudyCase]) -> list[StudyCase]:
+def expand(spec: Spec) -> list[StudyCase]:
+    """Every listed case of the spec, group by group, as a list (:func:`iter_expand`)."""
+    return list(iter_expand(spec))
+
+
+def unique_cases(cases: Iterable[StudyCase]) -> list[StudyCase]:
     """The first listing of each run id, in order (a case listed twice runs once)."""
     seen: dict[str, StudyCase] = {}
     for c in cases:

@@ -39,7 +39,8 @@ from ehbench.sim.verdict import ERROR as VERDICT_ERROR
 from ehbench.sim.verdict import run_verdict
 from ehbench.store import Journal, ResultsError, RunResult, TraceOptions
 from ehbench.store.layout import check_suffix
-from ehbench.study.backends import DaskPool, loky_stream, open_pool
+from ehbench.study.backends import DaskPool, open_pool
+from ehbench.study.loky_stream import loky_stream, prestart_for
 from ehbench.study.options import (
     Progress,
     RunError,
@@ -177,6 +178,7 @@ def run_study(
     """Run every case of the spec that the output does not hold yet; see the module doc."""
     from ehbench.study.groups import expand, unique_cases
 
+    prestart_for(spec, Path(out), options)  # the workers start while the cases are expanded
     listed = expand(spec)
     unique = unique_cases(listed)
     out = Path(out)

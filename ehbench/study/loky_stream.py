@@ -1,0 +1,130 @@
+"""Loky worker processes of this machine: started early (:func:`prestart`, while the parent
+expands and validates the cases) and fed chunks of cases (:func:`loky_stream`).
+
+A worker costs about a second to start (the interpreter, numpy, scipy, numba and ehbench
+imported, then the compiled kernels loaded from numba's cache). :func:`prestart` asks
+joblib's reusable executor for the workers and gives each a warm-up task that does just
+that (imports, then simulates a few samples of the study's base case, which loads the
+kernels), so that the workers get ready in parallel with the parent's expansion instead of
+after it. :func:`loky_stream` then reuses the same executor (same arguments: no restart).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import dataclasses
+import functools
+import signal
+from collections.abc import Callable, Generator, Iterable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from ehbench.sim.case import Case
+from ehbench.study.backends import windowed
+
+if TYPE_CHECKING:  # the spec side (pint, yaml)
+    from ehbench.study.options import RunOptions
+    from ehbench.study.spec import Spec
+
+_ONE_THREAD = {v: "1" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+EXECUTOR_TIMEOUT_S = 300  #: idle loky workers exit after this long [s]
+WARMUP_SAMPLES = 20  #: samples of the base case a warm-up task simulates
+
+
+def _worker_init() -> None:
+    """A loky worker ignores Ctrl-C from its first instant: the parent stops the pool."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _wait_cf(pending: list[Any], timeout: float) -> None:
+    concurrent.futures.wait(pending, timeout=timeout, return_when="FIRST_COMPLETED")
+
+
+def _executor(n_jobs: int) -> Any:
+    from joblib.externals.loky import get_reusable_executor
+
+    return get_reusable_executor(
+        max_workers=n_jobs, timeout=EXECUTOR_TIMEOUT_S, initializer=_worker_init,
+        env=_ONE_THREAD,
+    )  # fmt: skip
+
+
+def warm_up(case: Case | None) -> bool:
+    """In a worker: import what a chunk needs and load the kernels by simulating
+    WARMUP_SAMPLES samples of ``case``; True if that ran (a failure is no error here: the
+    real cases report their own)."""
+    from ehbench import store  # noqa: F401 - with evaluate, what run_chunk imports
+    from ehbench.core import numba_cache
+    from ehbench.sim import evaluate  # noqa: F401
+
+    numba_cache.silence()
+    if case is None:
+        return False
+    try:
+        from ehbench.sim.simulate import simulate
+
+        short = dataclasses.replace(case.sim, duration=WARMUP_SAMPLES * case.sim.Ts)
+        simulate(dataclasses.replace(case, sim=short))
+    except Exception:  # noqa: BLE001 - e.g. a duration the case's reference refuses
+        return False
+    return True
+
+
+_warming: dict[str, Any] = {}  # the executor last warmed up and its warm-up futures
+
+
+def prestart(n_jobs: int, case: Case | None = None) -> list[concurrent.futures.Future]:
+    """Start ``n_jobs`` loky workers now and give each a warm-up task (:func:`warm_up` on
+    ``case``); returns the warm-up futures (nothing needs to wait for them). A second call
+    for the same executor while its warm-ups are still going adds none."""
+    if n_jobs < 2:
+        return []
+    executor = _executor(n_jobs)
+    if _warming.get("executor") is executor and not all(f.done() for f in _warming["futures"]):
+        return list(_warming["futures"])
+    futures = [executor.submit(warm_up, case) for _ in range(n_jobs)]
+    _warming.update(executor=executor, futures=futures)
+    return futures
+
+
+def prestart_for(spec: Spec, out: Path, options: RunOptions) -> None:
+    """Start the loky workers of a run of ``spec`` into ``out`` now if it will likely want
+    them: the auto -j of the spec's case count at its base case's estimated kernel time
+    (:func:`ehbench.study.schedule.jobs_for`), unless the output seems to hold every case
+    already (a resume with nothing to do starts no pool). Called by ``ehbench run`` right
+    after the spec is read (before the runner and numba are imported) and by
+    :func:`ehbench.study.runner.run_study`; the run decides again from its real cases."""
+    from ehbench import store
+    from ehbench.study.groups import check_size
+    from ehbench.study.schedule import estimate_s, jobs_for
+
+    if options.backend != "loky" or options.n_jobs == 1:
+        return
+    n = check_size(spec)
+    if not options.force and out.is_file():
+        try:
+            info = store.inspect_output(out)
+        except store.ResultsError:
+            info = None  # the run itself reports what is wrong with the file
+        if info is not None and len(info["runs"]) >= n:
+            return
+    prestart(jobs_for(options.n_jobs, n, n * estimate_s(spec.base)), spec.base)
+
+
+def loky_stream(
+    fn: Callable[..., Any], tasks: Iterable[tuple[Any, ...]], n_jobs: int
+) -> Generator[Any, None, None]:
+    """``fn(*task)`` on ``n_jobs`` loky worker processes of this machine (joblib's reusable
+    executor, single-threaded BLAS, kept warm between runs), results as they finish, at
+    most two tasks per worker in flight; ``tasks`` may be a lazy iterable (it is consumed
+    as the window opens). A stream closed early (Ctrl-C, --fail-fast, a dead worker) kills
+    the workers."""
+    executor = _executor(n_jobs)
+    complete = False
+    try:
+        submit = functools.partial(executor.submit, fn)
+        yield from windowed(submit, _wait_cf, tasks, 2 * n_jobs)
+        complete = True
+    finally:
+        if not complete:
+            executor.shutdown(wait=True, kill_workers=True)
