@@ -29,10 +29,12 @@ from typing import Any
 import numpy as np
 
 from ehbench.control.linearise import jacobian, operating_point
+from ehbench.control.model import PlantModel
 
 LINEAR_KINDS = ("pid", "lsfi")
 DF_POINTS = 256  #: samples of one period in a describing-function integral [-]
 DF_ITERATIONS = 4  #: fixed-point iterations of the amplitudes (converged to 1e-4) [-]
+LUGRE_POINTS = 512  #: steps of one period in the LuGre cycle [-]
 
 
 def _control() -> Any:
@@ -53,9 +55,10 @@ def _describing_gain(fn: Any, bias: float, amp: float) -> float:
 
 
 def friction_damping(rig: Any, V: float) -> float:
-    """Equivalent viscous damping [N s/m] of the rig's Coulomb/Stribeck friction (without its
-    viscous part) for a velocity sine of amplitude V [m/s] about rest: its describing
-    function (``ehbench.rig.model.friction_force``)."""
+    """Equivalent viscous damping [N s/m] of the tanh model's Coulomb/Stribeck friction
+    (without its viscous part) for a velocity sine of amplitude V [m/s] about rest: its
+    describing function (``ehbench.rig.model.friction_force``, ``friction.model: tanh``).
+    At rest the slope of g(0) tanh(v / v_eps), F_s / v_eps."""
     fr = rig.friction
 
     def coulomb(v: np.ndarray) -> np.ndarray:
@@ -67,11 +70,98 @@ def friction_damping(rig: Any, V: float) -> float:
     return _describing_gain(coulomb, 0.0, V)
 
 
+def _harmonic(force: np.ndarray, th: np.ndarray, X: float, w: float) -> tuple[float, float]:
+    """(k, c) of the first harmonic a sin th + b cos th of ``force`` over one period of
+    x = X sin th: F ~ k x + c v with k = a / X, c = b / (X w)."""
+    a = 2.0 * float(np.mean(force * np.sin(th)))
+    b = 2.0 * float(np.mean(force * np.cos(th)))
+    return a / X, b / (X * w)
+
+
+def lugre_describing(rig: Any, X: float, w: float, n: int = LUGRE_POINTS) -> tuple[float, float]:
+    """Equivalent stiffness [N/m] and damping [N s/m] of the LuGre seal friction without
+    its viscous part, sigma0 z_f + sigma1 dz_f/dt (``ehbench.rig.model.friction_force``),
+    for a piston sine x = X sin(w t) about rest: the first harmonic of its periodic cycle.
+
+    The bristle ODE dz/dt = v - a(v) z, a = sigma0 |v| / g(v), is integrated exactly for
+    the velocity of each of n steps held at its midpoint value (an exponential step: stable
+    however stiff the bristles are in sliding); the periodic start is the fixed point of
+    the cycle's affine map. As X -> 0 (presliding, z ~ x) the result tends to the
+    linearisation (sigma0, sigma1); for X far beyond the presliding range F_c / sigma0 to
+    Coulomb's (0, 4 F_c / (pi X w))."""
+    fr = rig.friction
+    if X <= 0.0:
+        return fr.sigma0, fr.sigma1
+    h = 2.0 * math.pi / (n * w)
+    th = (np.arange(n) + 0.5) * (2.0 * math.pi / n)
+    v = X * w * np.cos(th)
+    g = fr.F_c + (fr.F_s - fr.F_c) * np.exp(-((v / fr.v_s) ** 2))
+    a = fr.sigma0 * np.abs(v) / g
+    ah = a * h
+    small = ah < 1e-9
+    zss = np.where(small, 0.0, v / np.where(small, 1.0, a))
+    e_full, e_half = np.exp(-ah), np.exp(-0.5 * ah)
+    inc = np.where(small, v * h, zss * (1.0 - e_full))  # z+ = e z + inc
+    inc_h = np.where(small, 0.5 * v * h, zss * (1.0 - e_half))
+    # the map over one period z_n = P z_0 + Q; the start of the periodic cycle Q / (1 - P)
+    # (P = 1 only for a motion that never moves the bristles)
+    z_start = np.empty(n)
+    z, P = 0.0, 1.0
+    for k in range(n):
+        z_start[k] = z
+        z = float(e_full[k]) * z + float(inc[k])
+        P *= float(e_full[k])
+    z0 = z / (1.0 - P) if P < 1.0 - 1e-12 else -X  # no decay: centre the linear z = x
+    scale = np.concatenate(([1.0], np.cumprod(e_full)[:-1]))  # effect of z0 at each step
+    zs = z_start + scale * z0
+    zm = e_half * zs + inc_h  # z at each midpoint
+    force = fr.sigma0 * zm + fr.sigma1 * (v - a * zm)
+    return _harmonic(force, th, X, w)
+
+
+def hysteresis_describing(specimen: Any, X: float, w: float) -> tuple[float, float]:
+    """Equivalent stiffness [N/m] and damping [N s/m] of the specimen's Dahl element F_h z,
+    dz/dx = (1 - z sgn v) / x_h (``ehbench.rig.model.specimen_force``, ``dahl_rate``), for
+    x = X sin(w t): the first harmonic of its steady loop, in closed form on each branch
+    (rising from x = -X: z = 1 - (1 + z0) exp(-(x + X) / x_h), z0 = tanh(X / x_h)). As
+    X -> 0, (F_h / x_h, 0); its loop area pi X^2 w c is 4 F_h (X - x_h tanh(X / x_h))."""
+    F_h, x_h = specimen.F_hyst_eff, specimen.x_hyst
+    if F_h <= 0.0:
+        return 0.0, 0.0
+    if X <= 0.0:
+        return F_h / x_h, 0.0
+    n = DF_POINTS * 4
+    th = (np.arange(n) + 0.5) * (2.0 * math.pi / n)
+    x = X * np.sin(th)
+    z0 = math.tanh(X / x_h)
+    rising = np.cos(th) > 0.0
+    # rising: from (-X, -z0); falling (the mirror image): from (X, z0)
+    z = np.where(
+        rising,
+        1.0 - (1.0 + z0) * np.exp(-(x + X) / x_h),
+        -1.0 + (1.0 + z0) * np.exp(-(X - x) / x_h),
+    )
+    return _harmonic(F_h * z, th, X, w)
+
+
+def mechanics_describing(rig: Any, X: float, w: float) -> tuple[float, float]:
+    """(k, c) [N/m, N s/m] the rig's seal friction (beyond its viscous c_v) and specimen
+    hysteresis add on the piston for x = X sin(w t), by ``rig.friction.model``: LuGre
+    (:func:`lugre_describing`) or tanh (:func:`friction_damping` at V = X w), plus the
+    Dahl pad (:func:`hysteresis_describing`)."""
+    if rig.friction.model == "lugre":
+        k, c = lugre_describing(rig, X, w)
+    else:
+        k, c = 0.0, friction_damping(rig, X * w)
+    kh, ch = hysteresis_describing(rig.specimen, X, w)
+    return k + kh, c + ch
+
+
 def flow_gain_factor(drop_on: float, drop_off: float, i_op: float, amp: float) -> float:
     """Describing-function factor on the one-sided flow gain dq/di for a current sine
     i_op + amp sin about the operating current: the law's slope is sqrt(drop_on) for i > 0
     and sqrt(drop_off) for i < 0 (the other pair of ports opens), so a sine that crosses zero
-    sees a mean of the two [-]."""
+    sees a mean of the two [-]. A port coefficient enters as Cv^2 times its drop."""
     if amp <= 0.0:
         return 1.0
 
@@ -81,19 +171,54 @@ def flow_gain_factor(drop_on: float, drop_off: float, i_op: float, amp: float) -
     return _describing_gain(flow, i_op, amp) / math.sqrt(drop_on)
 
 
+def rig_model(rig: Any, Cv: float) -> PlantModel:
+    """The rig's own values as a :class:`PlantModel` (its truth, not the controller's
+    belief), with the one valve coefficient ``Cv`` and the viscous friction c_v."""
+    a, s = rig.actuator, rig.supply
+    return PlantModel(
+        beta_e=a.beta_e, Cv=Cv, C_L=a.C_L, p_S=s.p_S, p_R=s.p_R, A_b=a.A_b, A_t=a.A_t,
+        V_b=a.V_b, V_t=a.V_t, i_off=rig.valve.i_null, i_rated=rig.valve.i_rated, m_p=a.m_p,
+        K_s=rig.specimen.K_s, c_s=rig.specimen.c_s, c_v=rig.friction.c_v, F_c=rig.friction.F_c,
+    )  # fmt: skip
+
+
+def port_coefficients(rig: Any, branch: float) -> tuple[float, float, float, float]:
+    """(Cv_b on, Cv_b off, Cv_t on, Cv_t off) of the ports that feed the bottom and drain
+    the top on the operating branch (on) and on the other (off)."""
+    v = rig.valve
+    if branch > 0:  # supply -> bottom (1), top -> return (3)
+        return v.Cv1, v.Cv2, v.Cv3, v.Cv4
+    return v.Cv2, v.Cv1, v.Cv4, v.Cv3
+
+
 def plant_ss(
-    case: Any, F_op: float, c_extra: float = 0.0, flow_factor: float = 1.0
+    case: Any,
+    F_op: float,
+    c_extra: float = 0.0,
+    flow_factor: Any = 1.0,
+    k_extra: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Continuous (A, B, C) of the linearised plant with the rig's spool lag, from the net
-    current [A] to the outputs (x_p [m], p_b [Pa], p_t [Pa], F [N], v_p [m/s]).
-    ``c_extra`` [N s/m] adds damping on the piston (friction), ``flow_factor`` multiplies
+    """Continuous (A, B, C) of the linearised rig, from the net current [A] to the outputs
+    (x_p [m], p_b [Pa], p_t [Pa], F [N], v_p [m/s]): the Jacobian of
+    :func:`ehbench.control.linearise.jacobian` on the rig's values (:func:`rig_model`),
+    each chamber row with the coefficient of its own port, and the spool lag.
+    ``k_extra`` [N/m] and ``c_extra`` [N s/m] add stiffness and damping on the piston
+    (friction, hysteresis), ``flow_factor`` (one, or a pair for bottom and top) multiplies
     the flow gains dq/di (:func:`flow_gain_factor`)."""
-    model = case.controller.model
+    rig = case.rig
+    op = operating_point(rig_model(rig, rig.valve.Cv1), F_op)
+    cb, _, ct, _ = port_coefficients(rig, op.branch)
+    model = rig_model(rig, cb)
     A4, B4 = jacobian(model, operating_point(model, F_op))
-    A4 = A4.copy()
+    At, Bt = jacobian(rig_model(rig, ct), operating_point(rig_model(rig, ct), F_op))
+    A4, B4 = A4.copy(), B4.copy()
+    A4[3], B4[3] = At[3], Bt[3]  # the top chamber's row with its port's coefficient
+    A4[1, 0] -= k_extra / model.m_p
     A4[1, 1] -= c_extra / model.m_p
-    B4 = B4 * flow_factor
-    valve = case.rig.valve
+    fb, ft = (flow_factor, flow_factor) if np.isscalar(flow_factor) else flow_factor
+    B4[2] *= fb
+    B4[3] *= ft
+    valve = rig.valve
     C4 = np.zeros((5, 4))
     C4[0, 0], C4[1, 2], C4[2, 3], C4[4, 1] = 1.0, 1.0, 1.0, 1.0
     C4[3, 2], C4[3, 3] = model.A_b, -model.A_t
@@ -124,9 +249,9 @@ def _zoh(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarra
 
 
 def _discrete_plant(
-    case: Any, F_op: float, c_extra: float, flow_factor: float
+    case: Any, F_op: float, c_extra: float, flow_factor: Any, k_extra: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    A, B, C = plant_ss(case, F_op, c_extra, flow_factor)
+    A, B, C = plant_ss(case, F_op, c_extra, flow_factor, k_extra)
     Ad, Bd = _zoh(A, B, case.sim.Ts)
     delay = case.sim.delay
     if delay not in (0.0, 1.0):
@@ -155,11 +280,17 @@ def _pid_ss(p: Any, Ts: float) -> tuple[np.ndarray, ...]:
 
 
 def closed_loop(
-    case: Any, F_op: float, c_extra: float = 0.0, flow_factor: float = 1.0, K: Any = None
+    case: Any,
+    F_op: float,
+    c_extra: float = 0.0,
+    flow_factor: Any = 1.0,
+    K: Any = None,
+    k_extra: float = 0.0,
 ) -> Any:
-    """The discrete closed loop F_d[k] -> (F[k], v_p[k], u[k]) (a ``control.StateSpace``
-    with dt = Ts; F the first output); ``c_extra`` and ``flow_factor`` as in `plant_ss`."""
-    mats = closed_loop_matrices(case, F_op, c_extra, flow_factor, K)
+    """The discrete closed loop F_d[k] -> (F[k], v_p[k], u[k], x_p[k]) (a
+    ``control.StateSpace`` with dt = Ts; F the first output); ``c_extra``, ``k_extra`` and
+    ``flow_factor`` as in `plant_ss`."""
+    mats = closed_loop_matrices(case, F_op, c_extra, flow_factor, K, k_extra)
     return _control().ss(*mats, case.sim.Ts)
 
 
@@ -172,10 +303,15 @@ def lsfi_gains(case: Any) -> np.ndarray:
 
 
 def closed_loop_matrices(
-    case: Any, F_op: float, c_extra: float = 0.0, flow_factor: float = 1.0, K: Any = None
+    case: Any,
+    F_op: float,
+    c_extra: float = 0.0,
+    flow_factor: Any = 1.0,
+    K: Any = None,
+    k_extra: float = 0.0,
 ) -> tuple[np.ndarray, ...]:
     """(A, B, C, D) of :func:`closed_loop`."""
-    Ap, Bp, Cp = _discrete_plant(case, F_op, c_extra, flow_factor)
+    Ap, Bp, Cp = _discrete_plant(case, F_op, c_extra, flow_factor, k_extra)
     n, Ts = Ap.shape[0], case.sim.Ts
     cF, cx, cb, ct_ = Cp[3], Cp[0], Cp[1], Cp[2]
     if case.controller_kind == "pid":
@@ -211,9 +347,9 @@ def closed_loop_matrices(
         Du = np.zeros((1, 1))
     else:
         raise ValueError(f"controller.kind: {case.controller_kind!r} is not one of {LINEAR_KINDS}")
-    C = np.zeros((3, A.shape[0]))
-    C[0, :n], C[1, :n], C[2] = cF, Cp[4], Cu[0]
-    D = np.zeros((3, 1))
+    C = np.zeros((4, A.shape[0]))
+    C[0, :n], C[1, :n], C[2], C[3, :n] = cF, Cp[4], Cu[0], cx
+    D = np.zeros((4, 1))
     D[2, 0] = Du[0, 0]
     return A, B, C, D
 
@@ -227,29 +363,36 @@ def _response(mats: tuple[np.ndarray, ...], f: float, Ts: float) -> np.ndarray:
 
 def quasi_linear(
     case: Any, F_op: float, f: float, amplitude: float | None, iterations: int = DF_ITERATIONS
-) -> tuple[complex, float, float]:
-    """The closed-loop F/F_d at f [Hz], with the friction damping and the flow-gain factor
-    of the describing functions at the velocity and current amplitudes of that response
-    (fixed-point iteration from the Jacobian's own values); (H, c_extra, flow_factor).
-    ``amplitude`` None: the plain Jacobian loop (no friction, one-sided flow gain)."""
-    c_extra, factor, Ts = 0.0, 1.0, case.sim.Ts
+) -> tuple[complex, float, Any, float]:
+    """The closed-loop F/F_d at f [Hz] with the describing functions at the amplitudes of
+    that response (fixed-point iteration from the Jacobian's own values): the friction and
+    specimen hysteresis at the piston amplitude (:func:`mechanics_describing`, by the rig's
+    friction model) and the flow-gain factors at the current amplitude;
+    (H, c_extra, flow_factor, k_extra). ``amplitude`` None: the plain Jacobian loop of the
+    rig (spring-damper, no friction or hysteresis, one-sided flow gain)."""
+    c_extra, k_extra, factor, Ts = 0.0, 0.0, (1.0, 1.0), case.sim.Ts
+    w = 2.0 * math.pi * f
     K = lsfi_gains(case) if case.controller_kind == "lsfi" else None
     H = _response(closed_loop_matrices(case, F_op, K=K), f, Ts)
     if amplitude is not None:
-        m = case.controller.model
-        op = operating_point(m, F_op)
-        drop_on, drop_off = (
-            (m.p_S - op.p_b, op.p_b - m.p_R) if op.branch > 0 else (op.p_b - m.p_R, m.p_S - op.p_b)
-        )
+        rig = case.rig
+        s = rig.supply
+        op = operating_point(rig_model(rig, rig.valve.Cv1), F_op)
+        d_on, d_off = (s.p_S - op.p_b, op.p_b - s.p_R)  # bottom; the top's are the same
+        if op.branch < 0:
+            d_on, d_off = d_off, d_on
+        bo, bf, to, tf = port_coefficients(rig, op.branch)
         for _ in range(iterations):
-            c_extra = friction_damping(case.rig, amplitude * abs(H[1]))
-            factor = flow_gain_factor(drop_on, drop_off, op.i, amplitude * abs(H[2]))
-            H = _response(closed_loop_matrices(case, F_op, c_extra, factor, K), f, Ts)
+            k_extra, c_extra = mechanics_describing(rig, amplitude * abs(H[3]), w)
+            ia = amplitude * abs(H[2])
+            factor = (
+                flow_gain_factor(bo * bo * d_on, bf * bf * d_off, op.i, ia),
+                flow_gain_factor(to * to * d_on, tf * tf * d_off, op.i, ia),
+            )
+            H = _response(closed_loop_matrices(case, F_op, c_extra, factor, K, k_extra), f, Ts)
     # the result of record: python-control's frequency_response of the final loop
-    resp = _control().frequency_response(
-        closed_loop(case, F_op, c_extra, factor, K), [2.0 * np.pi * f]
-    )
-    return complex(np.asarray(resp.complex).reshape(-1)[0]), c_extra, factor
+    resp = _control().frequency_response(closed_loop(case, F_op, c_extra, factor, K, k_extra), [w])
+    return complex(np.asarray(resp.complex).reshape(-1)[0]), c_extra, factor, k_extra
 
 
 def closed_loop_response(
