@@ -19,6 +19,9 @@ from ehbench.analysis.linear_loop import (
     closed_loop_response,
     flow_gain_factor,
     friction_damping,
+    hysteresis_describing,
+    lugre_describing,
+    mechanics_describing,
     plant_ss,
 )
 from ehbench.cli import app
@@ -96,13 +99,68 @@ def test_describing_functions_limits():
     f = flow_gain_factor(4.0, 16.0, 0.0, 1.0)  # a sine about 0: the mean slope (2 + 4)/2 / 2
     assert f == pytest.approx(1.5, rel=1e-3)
     assert flow_gain_factor(4.0, 16.0, 1.0, 0.5) == pytest.approx(1.0)  # never crosses zero
+
+
+def test_describing_functions_tanh_friction():
+    """friction.model tanh (set explicitly): at slow speeds the slope of g(0) tanh(v/v_eps),
+    F_s / v_eps (F_c / v_eps without a Stribeck bump); far beyond v_eps Coulomb's
+    4 F_c / (pi V)."""
+    from ehbench.rig.presets import PRESETS
+
+    base = PRESETS["paper"]()
+    rig = dataclasses.replace(base, friction=dataclasses.replace(base.friction, model="tanh"))
+    fr = rig.friction
+    assert friction_damping(rig, 1e-6) == pytest.approx(fr.F_s / fr.v_eps, rel=1e-3)
+    flat = dataclasses.replace(rig, friction=dataclasses.replace(fr, F_s=fr.F_c))
+    assert friction_damping(flat, 1e-6) == pytest.approx(fr.F_c / fr.v_eps, rel=1e-3)
+    V = 1.0
+    assert friction_damping(rig, V) == pytest.approx(4 * fr.F_c / (math.pi * V), rel=1e-2)
+    w = 2 * math.pi * 10.0  # the mechanics DF of the tanh branch is that damping, no stiffness
+    k, c = mechanics_describing(flat, 1e-3 / w, w)
+    kh, ch = hysteresis_describing(flat.specimen, 1e-3 / w, w)
+    assert k - kh == 0.0 and c - ch == pytest.approx(friction_damping(flat, 1e-3), rel=1e-12)
+
+
+def test_describing_functions_lugre_and_dahl():
+    """The LuGre cycle against closed forms: presliding (X -> 0) is the linearisation
+    z' = v, a spring sigma0 and a damper sigma1; far beyond the presliding range it is
+    Coulomb's 4 F_c / (pi X w); without sigma1 and Stribeck bump it is a Dahl element
+    (F_c, x_h = F_c / sigma0), whose closed-form loop it must reproduce. The pad's Dahl:
+    F_hyst / x_hyst at small amplitude and the loop area of dahl_loop_area. Negative
+    control: the tanh branch's slope differs from the LuGre linearisation by orders."""
+    from ehbench.rig.params import dahl_loop_area
     from ehbench.rig.presets import PRESETS
 
     rig = PRESETS["paper"]()
-    c_slow = friction_damping(rig, 1e-6)  # well inside v_eps: the slope F_c / v_eps
-    assert c_slow == pytest.approx(rig.friction.F_c / rig.friction.v_eps, rel=1e-3)
-    V = 1.0  # far beyond v_eps: Coulomb's 4 F_c / (pi V)
-    assert friction_damping(rig, V) == pytest.approx(4 * rig.friction.F_c / (math.pi * V), rel=1e-2)
+    fr, sp = rig.friction, rig.specimen
+    assert fr.model == "lugre"
+    w = 2 * math.pi * 10.0
+    k, c = lugre_describing(rig, 1e-9, w)
+    assert k == pytest.approx(fr.sigma0, rel=1e-3)
+    assert c == pytest.approx(fr.sigma1, rel=1e-3)
+    X = 0.05  # 1700 times the presliding range, 3 m/s: sliding
+    k, c = lugre_describing(rig, X, w)
+    assert c == pytest.approx(4 * fr.F_c / (math.pi * X * w), rel=1e-2)
+    dahl_like = dataclasses.replace(rig, friction=dataclasses.replace(fr, sigma1=0.0, F_s=fr.F_c))
+    # the in-phase part left by the reversals over the presliding travel (4 % of F_c here)
+    assert abs(lugre_describing(dahl_like, X, w)[0]) * X < 0.1 * fr.F_c
+    twin = dataclasses.replace(sp, eta=0.0, F_hyst=fr.F_c, x_hyst=fr.F_c / fr.sigma0)
+    for X in (1e-6, 2e-5, 1e-4):
+        np.testing.assert_allclose(
+            lugre_describing(dahl_like, X, w), hysteresis_describing(twin, X, w), rtol=1e-3
+        )
+    F_h = sp.F_hyst_eff
+    kh, ch = hysteresis_describing(sp, 1e-9, w)
+    assert kh == pytest.approx(F_h / sp.x_hyst, rel=1e-6)
+    for X in (2e-5, 2e-4, 1e-3):
+        kh, ch = hysteresis_describing(sp, X, w)
+        assert math.pi * X * X * w * ch == pytest.approx(
+            dahl_loop_area(F_h, sp.x_hyst, X), rel=1e-4
+        )
+    k, c = mechanics_describing(rig, 1e-9, w)  # LuGre + Dahl, small amplitude
+    assert k == pytest.approx(fr.sigma0 + F_h / sp.x_hyst, rel=1e-3)
+    tanh = dataclasses.replace(rig, friction=dataclasses.replace(fr, model="tanh"))
+    assert mechanics_describing(tanh, 1e-9, w)[1] > 10 * c  # negative control
 
 
 def _measured(case) -> tuple[float, float]:
@@ -114,12 +172,16 @@ def _measured(case) -> tuple[float, float]:
     return 20 * math.log10(res["amplitude_ratio"]), res["phase_lag_deg"]
 
 
-def test_cross_check_pid_at_three_frequencies(tmp_path):
+@pytest.mark.parametrize("friction", ["lugre", "tanh"])
+def test_cross_check_pid_at_three_frequencies(tmp_path, friction):
     """The PID's measured 200 N response about 4 kN against python-control's response of the
-    quasi-linear loop, at 4.6, 10 and 21.5 Hz (below its bandwidth, about 50 Hz): within
-    TOL_DB = 0.5 dB and TOL_DEG = 5 deg. Negative control: the same loop with the PID's
+    quasi-linear loop, at 4.6, 10 and 21.5 Hz (below its bandwidth): within TOL_DB = 0.5 dB
+    and TOL_DEG = 5 deg, for either friction model of the rig (the loop's describing
+    functions follow rig.friction.model). Negative control: the same loop with the PID's
     gains 30 % high (a wrong loop) misses the tolerance."""
-    cases = [sc.case for sc in expand(load_spec(_spec(tmp_path)))]
+    text = SPEC.replace("{preset: paper}", f"{{preset: paper, friction: {{model: {friction}}}}}")
+    cases = [sc.case for sc in expand(load_spec(_spec(tmp_path, text)))]
+    assert cases[0].rig.friction.model == friction
     f = np.array([c.reference.frequency for c in cases])
     mag, lag = closed_loop_response(cases[0], 4000.0, f, 200.0)
     meas = [_measured(c) for c in cases]
