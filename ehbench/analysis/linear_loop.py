@@ -1,10 +1,14 @@
 """The closed loop of a linear controller (PID, LSFI) on the Jacobian linearisation of the
 plant, as python-control sees it: the peer reference for the measured frequency response.
 
-The plant is :func:`ehbench.control.linearise.jacobian` of the controller's model (the
-linearisation LSFI is designed on) at the operating point of the sine's mean force, states
-(x_p, v_p, p_b, p_t), output the pressure force F = A_b p_b - A_t p_t. What the sampled rig
-adds to it, each modelled rather than tolerated (``docs/metrics.md``, cross-check):
+The plant is :func:`ehbench.control.linearise.jacobian` (the linearisation LSFI is designed
+on) evaluated on the rig's own values (:func:`rig_model`: the rig's truth, not the
+controller's belief; each chamber's row with its own port coefficient) at the operating
+point of the sine's mean force, states (x_p, v_p, p_b, p_t), output the pressure force
+F = A_b p_b - A_t p_t. That Jacobian holds the specimen as a spring-damper (K_s, c_s) and
+the viscous friction c_v; it has neither the LuGre bristle state z_f nor the pad's Dahl
+state z of ``ehbench.rig.model``. What the sampled rig adds to it, each modelled rather
+than tolerated (``docs/metrics.md``, cross-check):
 
 - the rig's second-order spool lag (``rig.valve.f_n``, ``zeta``) between the commanded
   current and the flow law's input, when ``rig.valve.spool_dynamics`` is on;
@@ -13,12 +17,19 @@ adds to it, each modelled rather than tolerated (``docs/metrics.md``, cross-chec
 - the computation delay ``sim.delay`` (0 or 1 sample; a fractional delay is refused);
 - the controllers exactly as they run (``ehbench.control.pid``, ``.lsfi``): the PID's
   forward-Euler integral and backward-Euler filtered derivative; for LSFI the 30 Hz
-  first-order LVDT filter, its backward-difference velocity and the forward-Euler integral.
+  first-order LVDT filter, its backward-difference velocity and the forward-Euler integral;
+- with an amplitude (:func:`quasi_linear`), describing functions at the amplitudes of the
+  response itself: the seal friction by ``rig.friction.model`` (LuGre: the first harmonic
+  of its periodic bristle cycle, which at small amplitude is the presliding linearisation
+  z_f' = v, a spring sigma0 and a damper sigma1; tanh: the equivalent damping of the
+  smoothed Coulomb/Stribeck curve), the pad's Dahl hysteresis (closed-form loop; a spring
+  F_hyst / x_hyst at small amplitude) as a stiffness and damping on the piston, and the
+  kink of the flow law at zero current.
 
-Left out (they have no slope at the operating point, or none in the model): the valve's
-lap and port asymmetry beyond the model's single Cv, Coulomb friction, specimen hysteresis,
-sensor noise and quantisation. The closed loop F_d[k] -> F[k] is a discrete state-space
-system; :func:`closed_loop_response` evaluates it with ``control.frequency_response``.
+Left out: the valve's lap, the supply hoses, gravity (no slope), sensor noise and
+quantisation, and the harmonics the nonlinearities make. The closed loop F_d[k] -> F[k] is
+a discrete state-space system; :func:`closed_loop_response` evaluates it with
+``control.frequency_response``.
 """
 
 from __future__ import annotations
