@@ -101,13 +101,16 @@ def lugre_describing(rig: Any, X: float, w: float, n: int = LUGRE_POINTS) -> tup
     linearisation (sigma0, sigma1); for X far beyond the presliding range F_c / sigma0 to
     Coulomb's (0, 4 F_c / (pi X w))."""
     fr = rig.friction
+    if fr.F_c <= 0.0 and fr.F_s <= 0.0:  # no friction (the kernel's rate is 0 then)
+        return 0.0, 0.0
     if X <= 0.0:
         return fr.sigma0, fr.sigma1
     h = 2.0 * math.pi / (n * w)
     th = (np.arange(n) + 0.5) * (2.0 * math.pi / n)
     v = X * w * np.cos(th)
     g = fr.F_c + (fr.F_s - fr.F_c) * np.exp(-((v / fr.v_s) ** 2))
-    a = fr.sigma0 * np.abs(v) / g
+    # g -> 0 (F_c = 0, fast): the bristles follow g at once (a -> inf, z -> g / sigma0)
+    a = fr.sigma0 * np.abs(v) / np.maximum(g, 1e-12 * max(fr.F_c, fr.F_s))
     ah = a * h
     small = ah < 1e-9
     zss = np.where(small, 0.0, v / np.where(small, 1.0, a))
