@@ -27,6 +27,7 @@ LAYERS: dict[str, int] = {
     "report": 7,
     "console": 8,
     "cli": 9,
+    "__main__": 10,  # python -m ehbench: the CLI, one level above it
 }
 #: The package facade: it may import anything (lazily, tests/test_api.py checks that).
 FACADE = PACKAGE
