@@ -477,7 +477,7 @@ groups:
     set: *sigma0_10MN
     vary: *integrator_check
   # --- @sigma1_0: axis sigma1: LuGre bristle damping sigma1 = 0 N*s/m
-  #     RIG-NOTES: 0 to 3 sqrt(sigma0 m_p): undamped to thrice critical bristles (docs/rig-notes.md)
+  #     RIG-NOTES: 0 to 3 sqrt(sigma0 m_p): undamped to 1.5 x the critical 2 sqrt(sigma0 m_p) of the bristles (docs/rig-notes.md)
   comparison@sigma1_0:
     mode: zip
     set: &sigma1_0
@@ -508,7 +508,7 @@ groups:
     set: *sigma1_0
     vary: *integrator_check
   # --- @sigma1_1000: axis sigma1: LuGre bristle damping sigma1 = 1000 N*s/m
-  #     RIG-NOTES: 0 to 3 sqrt(sigma0 m_p): undamped to thrice critical bristles (docs/rig-notes.md)
+  #     RIG-NOTES: 0 to 3 sqrt(sigma0 m_p): undamped to 1.5 x the critical 2 sqrt(sigma0 m_p) of the bristles (docs/rig-notes.md)
   comparison@sigma1_1000:
     mode: zip
     set: &sigma1_1000
@@ -539,7 +539,7 @@ groups:
     set: *sigma1_1000
     vary: *integrator_check
   # --- @sigma1_9000: axis sigma1: LuGre bristle damping sigma1 = 9000 N*s/m
-  #     RIG-NOTES: 0 to 3 sqrt(sigma0 m_p): undamped to thrice critical bristles (docs/rig-notes.md)
+  #     RIG-NOTES: 0 to 3 sqrt(sigma0 m_p): undamped to 1.5 x the critical 2 sqrt(sigma0 m_p) of the bristles (docs/rig-notes.md)
   comparison@sigma1_9000:
     mode: zip
     set: &sigma1_9000

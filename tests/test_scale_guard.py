@@ -4,7 +4,6 @@ memory it would need and the machine's; a study that fits is not refused (the co
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import pytest
@@ -34,12 +33,17 @@ def _spec(tmp_path: Path, n: int) -> Path:
     return path
 
 
-def test_1e8_cases_are_refused_at_once_naming_the_memory(tmp_path):
+def test_1e8_cases_are_refused_at_once_naming_the_memory(tmp_path, monkeypatch):
+    from ehbench.study import sampling
+
     path = _spec(tmp_path, 10**8)
     out = tmp_path / "big.h5"
-    t0 = time.perf_counter()
+    drawn: list[int] = []  # refused before any sample is drawn (a count, not a timing)
+    for name in ("monte_carlo_column", "monte_carlo_matrix", "sensitivity_matrix"):
+        real = getattr(sampling, name)
+        monkeypatch.setattr(sampling, name, lambda *a, _r=real, **k: drawn.append(1) or _r(*a, **k))
     res = CliRunner().invoke(app, ["run", str(path), "-o", str(out), "--max-cases", "200000000"])
-    assert time.perf_counter() - t0 < 10.0  # nothing drawn: 1e8 samples would take longer
+    assert drawn == []
     assert res.exit_code == 2, res.output
     (line,) = res.stderr.splitlines()
     assert line.startswith("ehbench: error: groups: expand to 100000000 cases; a run keeps "
@@ -57,3 +61,17 @@ def test_the_memory_guard_is_the_machines(tmp_path, monkeypatch):
         groups.check_size(spec)
     monkeypatch.setattr(groups, "physical_memory", lambda: 0)  # unknown: no guess, no refusal
     assert groups.check_size(spec) == 1000
+
+
+def test_the_draw_counter_sees_a_draw(tmp_path, monkeypatch):
+    """Negative control of the test above: a spec of 20 cases does draw its design."""
+    from ehbench.study import sampling
+
+    path = _spec(tmp_path, 20)
+    drawn: list[int] = []
+    for name in ("monte_carlo_column", "monte_carlo_matrix", "sensitivity_matrix"):
+        real = getattr(sampling, name)
+        monkeypatch.setattr(sampling, name, lambda *a, _r=real, **k: drawn.append(1) or _r(*a, **k))
+    res = CliRunner().invoke(app, ["validate", str(path)])
+    assert res.exit_code == 0, res.output
+    assert drawn

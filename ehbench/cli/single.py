@@ -77,8 +77,8 @@ def tune(
         typer.Option(
             "--rule",
             metavar="RULE",
-            help="PID tuning rule: simc, tyreus-luyben, "
-            "min-itae (default: min-itae; docs/controllers.md).",
+            help="PID tuning rule: simc, tyreus-luyben, min-itae (default for "
+            "--controller pid: simc, the default PID; docs/controllers.md).",
         ),  # fmt: skip
     ] = None,
     set_: SetOpt = None,
@@ -89,8 +89,12 @@ def tune(
 
     if controller not in TUNERS:
         fail(f"--controller {controller!r}: only {', '.join(map(repr, TUNERS))} can be tuned")
-    if rule is not None and (controller != "pid" or rule not in RULES):
-        fail(f"--rule {rule!r}: expected one of {', '.join(RULES)} with --controller pid")
+    if rule is not None and controller != "pid":
+        fail(f"--rule {rule!r}: a PID tuning rule, for --controller pid only")
+    if rule is not None and rule not in RULES:
+        fail(f"--rule {rule!r}: expected one of {', '.join(RULES)}")
+    if controller == "pid" and rule is None:
+        rule = "simc"  # the rule of the default PID (PIDParams, make tune)
     sets = "".join(f" --set {item}" for item in set_ or [])
     command = (
         f"ehbench tune {spec} --controller {controller}{' --rule ' + rule if rule else ''}{sets}"

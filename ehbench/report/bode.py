@@ -16,6 +16,7 @@ from matplotlib.figure import Figure
 
 from ehbench.report.drawing import Drawn, save
 from ehbench.report.tables import Table
+from ehbench.sim.cycles import SUMMARY_KEYS
 from ehbench.store.frequency_io import read_frequency
 
 COLOURS = {"nlc": "tab:blue", "pid": "tab:orange", "lsfi": "tab:green"}
@@ -262,18 +263,7 @@ def tables_of(payload: dict[str, Any]) -> list[Table]:
             )
         )
     if payload["cyclic"]:
-        keys = (
-            "amplitude_error_pct",
-            "mean_error_N",
-            "phase_lag_deg",
-            "phase_lag_ms",
-            "peak_error_pct",
-            "valley_error_pct",
-            "thd_pct",
-            "cycles_to_settle",
-            "cycles_to_steady",
-            "settled_cycles",
-        )
+        keys = SUMMARY_KEYS  # ehbench.sim.cycles: one list of the run summaries
         fmts = ("+.2f", "+.1f", ".2f", ".2f", "+.2f", "+.2f", ".2f", ".0f", ".0f", ".0f")
         rows = tuple(
             (

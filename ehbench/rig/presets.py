@@ -121,7 +121,11 @@ PAPER_SOURCES: dict[str, tuple[str, str]] = {
     "friction.v_eps": (TYPICAL, "tanh model only: smoothing of the Coulomb sign, 1 mm/s"),
     "friction.c_v": (TYPICAL, "viscous friction (LuGre sigma2) small"),
     "friction.sigma0": (TYPICAL, "presliding displacement F_c / sigma0 = 30 um (seals: 10-50 um)"),
-    "friction.sigma1": (DERIVED, "sqrt(sigma0 m_p), the rule of Canudas de Wit et al. 1995"),
+    "friction.sigma1": (
+        TYPICAL,
+        "sqrt(sigma0 m_p), the rule of Canudas de Wit et al. 1995 (their example): "
+        "a bristle damping ratio of 0.5 on the moving mass",
+    ),
     "supply.p_S": (TYPICAL, "3000 psi, rating pressure of such valves"),
     "supply.p_R": (TYPICAL, "return accumulator: 0.2 to 0.7 MPa"),
     "supply.lines": (STATED, "3.048 m SAE 100R2 hoses manifold -> valve: lumped hose model on"),

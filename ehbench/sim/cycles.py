@@ -74,6 +74,7 @@ SUMMARY_KEYS = (
     "valley_error_pct",
     "thd_pct",
     "cycles_to_settle",
+    "cycles_to_steady",
     "settled_cycles",
 )
 
