@@ -12,6 +12,7 @@ conversion and the plausibility check, which applies to spec values only).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import typing
 from typing import Any
@@ -59,13 +60,26 @@ def bound_error(name: str, meta: Any, value: float) -> str | None:
     return None
 
 
+@functools.cache
+def _declared_bounds(cls: type) -> tuple[tuple[dataclasses.Field, str, Any, Any, Any], ...]:
+    """(field, name, lo, hi, lo_open) of each field of a dataclass type (memoised)."""
+    return tuple((f, f.name, f.metadata.get("lo"), f.metadata.get("hi"),
+                  f.metadata.get("lo_open")) for f in dataclasses.fields(cls))  # fmt: skip
+
+
 def check_bounds(obj: Any) -> None:
-    """Raise ``ValueError`` naming the first numeric field outside its declared bounds."""
-    for f in dataclasses.fields(obj):
-        value = getattr(obj, f.name)
+    """Raise ``ValueError`` naming the first numeric field outside its declared bounds
+    (:func:`bound_error`; a value inside them is passed by the inlined comparison, built
+    every time a case is: the same verdict, without the message's work)."""
+    for f, name, lo, hi, lo_open in _declared_bounds(type(obj)):
+        value = getattr(obj, name)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             continue
-        msg = _bound_error(obj, f, float(value))
+        x = float(value)
+        if (math.isfinite(x) and (lo is None or (x > lo if lo_open else x >= lo))
+                and (hi is None or x <= hi)):  # fmt: skip
+            continue
+        msg = _bound_error(obj, f, x)
         if msg:
             raise ValueError(msg)
 

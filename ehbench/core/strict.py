@@ -77,6 +77,12 @@ def _convert(tp: Any, value: Any, meta: Any, path: str) -> Any:
     return _convert_scalar(tp, value, meta, path)
 
 
+@cache
+def _fields_of(cls: type) -> dict[str, dataclasses.Field]:
+    """name -> field of a dataclass type (memoised; read only)."""
+    return {f.name: f for f in dataclasses.fields(cls)}
+
+
 def merge(base: Any, data: Any, path: str = "") -> Any:
     """A new instance of ``base``'s dataclass (``base`` an instance or a class) with the
     fields given in ``data`` replaced; nested dataclass fields merge recursively."""
@@ -84,7 +90,7 @@ def merge(base: Any, data: Any, path: str = "") -> Any:
     if not isinstance(data, dict):
         raise SpecError(f"{path or '<top>'}: expected a mapping of {cls.__name__} fields, "
                         f"got {data!r}")  # fmt: skip
-    fields = {f.name: f for f in dataclasses.fields(cls)}
+    fields = _fields_of(cls)
     unknown = sorted(set(data) - set(fields))
     if unknown:
         raise SpecError(f"{_join(path, str(unknown[0]))}: unknown key (expected one of "

@@ -71,24 +71,43 @@ class Case:
         """Content hash of everything that affects the result (the label excluded)."""
         content = self.to_dict()
         content.pop("label")
-        text = json.dumps(content, sort_keys=True, separators=(",", ":"), default=_json_default)
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+        return content_hash(content)
+
+    def identity(self) -> tuple[str, str]:
+        """(run id, the listing's JSON of ``to_dict()``) from one ``to_dict``: what a study
+        needs of each case, the same values as ``run_id()`` and
+        :func:`ehbench.store.make_listing`'s ``case_json``."""
+        content = self.to_dict()
+        listed = json.dumps(content, sort_keys=True, default=list)  # as make_listing
+        content.pop("label")
+        return content_hash(content), listed
 
     def noise_seed(self) -> int:
         """The sensor-noise seed: the explicit one, or derived from the run id."""
         return self.sim.seed if self.sim.seed >= 0 else int(self.run_id()[:8], 16)
 
 
+def content_hash(content: dict[str, Any]) -> str:
+    """The run id of a case's ``to_dict()`` without its label: sha256 of its canonical
+    JSON, 16 hex digits."""
+    text = json.dumps(content, sort_keys=True, separators=(",", ":"), default=_json_default)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 @cache
-def _field_names(cls: type) -> tuple[str, ...]:
+def field_names(cls: type) -> tuple[str, ...] | None:
+    """The field names of a dataclass type, None for any other type (memoised per type)."""
+    if not dataclasses.is_dataclass(cls):
+        return None
     return tuple(f.name for f in dataclasses.fields(cls))
 
 
 def plain(obj: Any) -> Any:
     """``dataclasses.asdict`` for frozen parameter trees (the same result, without its deep
     copies: expanding a 10,000-case study spent half its time there)."""
-    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return {name: plain(getattr(obj, name)) for name in _field_names(type(obj))}
+    names = field_names(type(obj))  # a dataclass instance (a dataclass type: type(obj) is type)
+    if names is not None:
+        return {name: plain(getattr(obj, name)) for name in names}
     if isinstance(obj, (list, tuple)):
         return type(obj)(plain(v) for v in obj)
     return obj

@@ -34,7 +34,7 @@ from typing import Any
 
 from ehbench.core.strict import SpecError, merge
 from ehbench.core.units import SIValue
-from ehbench.sim.case import Case
+from ehbench.sim.case import Case, field_names
 from ehbench.store import Listing, make_listing
 from ehbench.study import frequency
 from ehbench.study.bases import group_base, parse_controllers
@@ -73,6 +73,16 @@ class StudyCase:
     given: tuple[tuple[str, Any], ...]
     case: Case
     run_id: str
+    #: the listing's JSON of ``case.to_dict()``, computed with the run id (``Case.identity``)
+    case_json: str = dataclasses.field(default="", repr=False, compare=False)
+
+    @classmethod
+    def build(
+        cls, study: str, position: int, label: str, params: tuple, given: tuple, case: Case
+    ) -> StudyCase:
+        """A StudyCase with its run id and listing JSON from one ``case.to_dict()``."""
+        run_id, case_json = case.identity()
+        return cls(study, position, label, params, given, case, run_id, case_json)  # fmt: skip
 
     @property
     def controller(self) -> str:
@@ -81,9 +91,12 @@ class StudyCase:
 
     def listing(self) -> Listing:
         """This case as the results file lists it (:func:`ehbench.store.make_listing`)."""
-        return make_listing(self.study, self.position, self.label, self.run_id,
-                            self.controller, dict(self.params), dict(self.given),
-                            self.case.to_dict())  # fmt: skip
+        if not self.case_json:
+            return make_listing(self.study, self.position, self.label, self.run_id,
+                                self.controller, dict(self.params), dict(self.given),
+                                self.case.to_dict())  # fmt: skip
+        return Listing(self.study, self.position, self.label, self.run_id, self.controller,
+                       dict(self.params), dict(self.given), self.case_json)  # fmt: skip
 
 
 # --- parsing --------------------------------------------------------------------------
@@ -301,7 +314,7 @@ def iter_expand(spec: Spec) -> Iterator[StudyCase]:
     blocks = parse_controllers(spec)
     if not groups:
         base = dataclasses.replace(spec.base, label=BASE_STUDY)
-        return iter([StudyCase(BASE_STUDY, 0, BASE_STUDY, (), (), base, base.run_id())])
+        return iter([StudyCase.build(BASE_STUDY, 0, BASE_STUDY, (), (), base)])
     raw = spec.doc["groups"]
     total = sum(count(g) * seed_count(raw[g.name]) for g in groups)
     if total > spec.max_cases:  # the raw count agrees; kept as the guard of record
@@ -358,7 +371,7 @@ def _study_case(
     case = dataclasses.replace(case, label=label)
     params = tuple((a.key, _resolved(case, a, j)) for a, j in assign)
     given = tuple((a.key, _given(a.values[j])) for a, j in assign)
-    return StudyCase(group.name, position, label, params, given, case, case.run_id())
+    return StudyCase.build(group.name, position, label, params, given, case)
 
 
 def _apply(spec: Spec, case: Case, axis: Axis, j: int, value: Any) -> Case:
@@ -381,7 +394,7 @@ def _walk(case: Case, key: str) -> tuple[Any, Any]:
     for part in parts:
         if not dataclasses.is_dataclass(obj):
             raise SpecError(f"{path}: is not a mapping, has no key {part!r}")
-        names = [f.name for f in dataclasses.fields(obj)]
+        names = field_names(type(obj))
         if part not in names:
             raise SpecError(f"{path}.{part}: unknown key (expected one of {', '.join(names)})")
         cls: Any = type(obj)

@@ -108,6 +108,7 @@ def with_seeds(spec: Spec, noise: Noise | None, cases: Iterable[Any]) -> Iterato
             sim = dataclasses.replace(sc.case.sim, seed=s)
             label = f"{sc.label}{SEED_LABEL}{s}"
             case = dataclasses.replace(sc.case, sim=sim, label=label)
+            run_id, case_json = case.identity()
             yield dataclasses.replace(
                 sc,
                 position=sc.position * noise.seeds + k,
@@ -115,7 +116,8 @@ def with_seeds(spec: Spec, noise: Noise | None, cases: Iterable[Any]) -> Iterato
                 params=(*sc.params, (SEED_KEY, s)),
                 given=(*sc.given, (SEED_KEY, s)),
                 case=case,
-                run_id=case.run_id(),
+                run_id=run_id,
+                case_json=case_json,
             )
 
 
