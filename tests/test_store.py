@@ -256,6 +256,40 @@ def test_journal_recovers_up_to_the_last_whole_record(tmp_path):
     assert pending_runs(out) == 4
 
 
+def test_a_crash_between_commit_and_journal_reset_loses_nothing(tmp_path):
+    """The journal is not fsynced before its reset: after a durable commit, a journal left
+    whole, cut at a torn record or empty (records lost with the page cache) recommits to
+    the same table, since its runs are in the file already."""
+    from ehbench.store import Listing
+
+    out = tmp_path / "r.h5"
+    items = [Listing("g", i, f"g: x={i}", f"{i:016x}", "nlc", {}, {}, "{}") for i in range(4)]
+    root = {"format": "ehbench-results", "format_version": 1, "spec_name": "x"}
+    j = Journal.create(out, {"spec_name": "x"})
+    for i in range(4):
+        j.append(_result(f"{i:016x}", float(i)))
+    commit(out, items, j, frozenset(), root, [{}])
+    j.close()  # the process dies here, before reset()
+    expected = [r.metrics["iae_Ns"] for r in read_table(out)]
+    assert expected == [0.0, 1.0, 2.0, 3.0]
+    journal = Journal.path_for(out)
+    whole = journal.read_bytes()
+    keep = frozenset(i.run_id for i in items)
+    for cut in (len(whole), len(whole) - 5, len(whole) - 3 * (len(whole) // 8)):
+        journal.write_bytes(whole[:cut])  # whole, torn in the last record, most records lost
+        rec = Journal.recover(out)
+        assert rec is not None and len(rec.index) <= 4
+        commit(out, items, rec, keep, root, [{}, {}])
+        rec.close()
+        assert [r.metrics["iae_Ns"] for r in read_table(out)] == expected
+    journal.write_bytes(whole[:cut])  # negative control: without the kept runs, some are gone
+    rec = Journal.recover(out)
+    assert rec is not None and len(rec.index) < 4
+    commit(out, items, rec, frozenset(), root, [{}, {}])
+    rec.close()
+    assert len([r for r in read_table(out) if r.status == "ok"]) < 4
+
+
 def test_journal_stops_at_a_corrupt_record(tmp_path):
     out = tmp_path / "r.h5"
     j = Journal.create(out, {"spec_name": "x"})

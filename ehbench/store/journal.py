@@ -118,7 +118,13 @@ class Journal:
         os.fsync(self._fh.fileno())
 
     def reset(self) -> None:
-        """Drop every record (they are committed), keep the header."""
+        """Drop every record (they are committed), keep the header.
+
+        Needs no :meth:`sync` before it: the records are in the results file a commit has
+        made durable (fsynced, renamed, directory fsynced) before it is called, and the
+        header-only journal replaces this one atomically. A crash before the rename leaves
+        this journal, whole or cut at a torn record (read up to it), whose runs the next
+        run commits again, with the same results; after it, the header alone."""
         self._fh.close()
         _write_header(self.path, self.header)
         self._fh = open(self.path, "ab")  # noqa: SIM115

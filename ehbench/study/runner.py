@@ -360,6 +360,7 @@ def _commit(state: _State) -> None:
     n_unique = len({x.run_id for x in listings})
     root = root_attrs(state.spec, state.sessions[-1], len(listings), n_unique)
     state.n_stored = state.writer.commit(root, state.sessions)
-    state.journal.sync()
+    # no fsync of the journal first: its records are in the file just made durable, and
+    # reset() replaces it atomically by a header alone (see Journal.reset)
     state.journal.reset()
     state.times["commit"] += time.perf_counter() - t
