@@ -27,7 +27,7 @@ import argparse
 import json
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -309,22 +309,37 @@ def group_lines(doc: dict, vs: Sequence[Variant], groups: Sequence[str] = GROUPS
     return lines
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Write TARGET (or, with --check, exit 1 if it differs from what would be written)."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def generator_main(
+    argv: Sequence[str] | None,
+    doc: str,
+    target: Path,
+    text: Callable[[], str],
+    n_sets: int,
+    script: str,
+) -> int:
+    """The command line of a generated study (this one and make_claims_map.py): write
+    ``target`` (or, with --check, exit 1 if it differs from what would be written)."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="only compare with the file")
-    ap.add_argument("-o", "--out", type=Path, default=TARGET, help="output file")
+    ap.add_argument("-o", "--out", type=Path, default=target, help="output file")
     args = ap.parse_args(argv)
-    text = render()
+    rendered = text()
     if args.check:
         current = args.out.read_text() if args.out.is_file() else ""
-        if current != text:
-            print(f"{args.out} is stale: run experiments/make_calibration.py", file=sys.stderr)
+        if current != rendered:
+            print(f"{args.out} is stale: run {script}", file=sys.stderr)
             return 1
         return 0
-    args.out.write_text(text)
-    print(f"{args.out}: {len(variants())} claim sets x {len(GROUPS)} groups")
+    args.out.write_text(rendered)
+    print(f"{args.out}: {n_sets} claim sets x {len(GROUPS)} groups")
     return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Write TARGET (or, with --check, exit 1 if it differs from what would be written)."""
+    return generator_main(
+        argv, __doc__, TARGET, render, len(variants()), "experiments/make_calibration.py"
+    )
 
 
 if __name__ == "__main__":
