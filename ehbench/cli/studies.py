@@ -177,7 +177,7 @@ def analyse(
     results: Annotated[
         Path,
         typer.Argument(
-            metavar="RESULTS", help="Results file (HDF5) of a study with sampled groups."
+            metavar="RESULTS", help="Results file (HDF5) of a study with sampled or periodic runs."
         ),
     ],
     study: Annotated[
