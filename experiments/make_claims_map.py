@@ -38,8 +38,7 @@ import yaml
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from make_calibration import (  # noqa: E402  (the calibration's machinery, shared)
-    BASE_KEYS,
-    GROUPS,
+    GROUPS,  # noqa: F401  (the claim groups of every point; tests read them here)
     NOMINAL,
     SOURCE,
     Variant,
@@ -49,6 +48,7 @@ from make_calibration import (  # noqa: E402  (the calibration's machinery, shar
     _si,
     generator_main,
     group_lines,
+    read_source,
 )
 
 HERE = Path(__file__).resolve().parent
@@ -85,86 +85,14 @@ def _ax(name, what, keys, values, lo, hi, unit, source) -> MapAxis:  # noqa: ANN
 #   _ax("friction", "friction model", ("rig.friction.model",), [("fric_tanh", "tanh")],
 #       0.0, 0.0, CHOICE, "tanh kept as an option (docs/model.md)"),
 AXES: tuple[MapAxis, ...] = (
-    _ax(
-        STIFF,
-        "specimen stiffness K_s",
-        ("rig.specimen.K_s",),
-        [(f"Ks_{v}MN", f"{v} MN/m") for v in (1, 2, 3, 5, 10, 20, 30)],
-        0.5e6,
-        30e6,
-        "N/m",
-        "specimen stiffness 0.5 to 30 MN/m (bonded neoprene pad)",
-    ),  # noqa: E501
-    _ax(
-        FRICTION,
-        "Coulomb friction F_c (F_s = F_c: no Stribeck)",
-        ("rig.friction.F_c", "rig.friction.F_s"),
-        [(f"Fc_{v}N", f"{v} N") for v in (0, 10, 60, 100)],
-        0.0,
-        100.0,
-        "N",
-        "Coulomb friction well below 1 % of the 10 kN stall force",
-    ),  # noqa: E501
-    _ax(
-        "sigma0",
-        "LuGre bristle stiffness sigma0",
-        ("rig.friction.sigma0",),
-        [(f"sigma0_{v / 1e6:g}MN", f"{v:g} N/m") for v in (1e5, 1e7)],
-        1e5,
-        1e7,
-        "N/m",
-        "presliding 300 to 3 um at F_c = 30 N (docs/rig-notes.md)",
-    ),  # noqa: E501
-    _ax(
-        "sigma1",
-        "LuGre bristle damping sigma1",
-        ("rig.friction.sigma1",),
-        [(f"sigma1_{v:g}", f"{v:g} N*s/m") for v in (0, 1000, 9000)],
-        0.0,
-        9.5e3,
-        "N*s/m",
-        "0 to 3 sqrt(sigma0 m_p): undamped to 1.5 x the critical 2 sqrt(sigma0 m_p) of the bristles (docs/rig-notes.md)",
-    ),  # noqa: E501
-    _ax(
-        "friction",
-        "friction model",
-        ("rig.friction.model",),
-        [("fric_tanh", "tanh")],
-        0.0,
-        0.0,
-        CHOICE,
-        "the tanh-smoothed Coulomb model, v_eps = 1 mm/s (docs/model.md)",
-    ),  # noqa: E501
-    _ax(
-        "f_n",
-        "spool natural frequency f_n",
-        ("rig.valve.f_n",),
-        [(f"spool_{v}Hz", f"{v} Hz") for v in (80, 120, 160)],
-        80.0,
-        160.0,
-        "Hz",
-        "spool dynamics 80 to 160 Hz",
-    ),  # noqa: E501
-    _ax(
-        "delay",
-        "computation delay sim.delay [samples]",
-        ("sim.delay",),
-        [(f"delay_{v:g}", v) for v in (0.0, 0.5, 1.0)],
-        0.0,
-        1.0,
-        "",
-        "computation delay 0 to 1 sample",
-    ),  # noqa: E501
-    _ax(
-        "V",
-        "chamber volumes V_b = V_t",
-        ("rig.actuator.V_b", "rig.actuator.V_t"),
-        [(f"V_{v}cm3", f"{v} cm^3") for v in (30, 35, 45)],
-        30e-6,
-        45e-6,
-        "m^3",
-        "hydraulic stiffness 9 to 13 MN/m for V = 45 to 30 cm^3",
-    ),  # noqa: E501
+    _ax(STIFF, "specimen stiffness K_s", ("rig.specimen.K_s",), [(f"Ks_{v}MN", f"{v} MN/m") for v in (1, 2, 3, 5, 10, 20, 30)], 0.5e6, 30e6, "N/m", "specimen stiffness 0.5 to 30 MN/m (bonded neoprene pad)"),  # noqa: E501
+    _ax(FRICTION, "Coulomb friction F_c (F_s = F_c: no Stribeck)", ("rig.friction.F_c", "rig.friction.F_s"), [(f"Fc_{v}N", f"{v} N") for v in (0, 10, 60, 100)], 0.0, 100.0, "N", "Coulomb friction well below 1 % of the 10 kN stall force"),  # noqa: E501
+    _ax("sigma0", "LuGre bristle stiffness sigma0", ("rig.friction.sigma0",), [(f"sigma0_{v / 1e6:g}MN", f"{v:g} N/m") for v in (1e5, 1e7)], 1e5, 1e7, "N/m", "presliding 300 to 3 um at F_c = 30 N (docs/rig-notes.md)"),  # noqa: E501
+    _ax("sigma1", "LuGre bristle damping sigma1", ("rig.friction.sigma1",), [(f"sigma1_{v:g}", f"{v:g} N*s/m") for v in (0, 1000, 9000)], 0.0, 9.5e3, "N*s/m", "0 to 3 sqrt(sigma0 m_p): undamped to 1.5 x the critical 2 sqrt(sigma0 m_p) of the bristles (docs/rig-notes.md)"),  # noqa: E501
+    _ax("friction", "friction model", ("rig.friction.model",), [("fric_tanh", "tanh")], 0.0, 0.0, CHOICE, "the tanh-smoothed Coulomb model, v_eps = 1 mm/s (docs/model.md)"),  # noqa: E501
+    _ax("f_n", "spool natural frequency f_n", ("rig.valve.f_n",), [(f"spool_{v}Hz", f"{v} Hz") for v in (80, 120, 160)], 80.0, 160.0, "Hz", "spool dynamics 80 to 160 Hz"),  # noqa: E501
+    _ax("delay", "computation delay sim.delay [samples]", ("sim.delay",), [(f"delay_{v:g}", v) for v in (0.0, 0.5, 1.0)], 0.0, 1.0, "", "computation delay 0 to 1 sample"),  # noqa: E501
+    _ax("V", "chamber volumes V_b = V_t", ("rig.actuator.V_b", "rig.actuator.V_t"), [(f"V_{v}cm3", f"{v} cm^3") for v in (30, 35, 45)], 30e-6, 45e-6, "m^3", "hydraulic stiffness 9 to 13 MN/m for V = 45 to 30 cm^3"),  # noqa: E501
 )
 #: The small grid: (axis name, the values of that axis on the grid, by point name). Its
 #: points with every other coordinate at the preset are the axes' own points (not repeated).
@@ -248,11 +176,7 @@ def variants(
 
 def render(source: Path = SOURCE) -> str:
     """The text of claims_map.yaml, from robustness.yaml's base case and claim groups."""
-    doc = yaml.safe_load(source.read_text())
-    missing = [g for g in GROUPS if g not in doc.get("groups", {})]
-    if missing:
-        raise ValueError(f"{source.name} has no group(s) {', '.join(missing)}")
-    base = {k: doc[k] for k in BASE_KEYS if k in doc}
+    doc, base = read_source(source)
     vs = variants()
     n_axis = sum(len(_points(a)) for a in AXES)
     lines = [
