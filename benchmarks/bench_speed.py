@@ -14,6 +14,12 @@ in one run, each beside its target. Printed, not asserted:
 - 10,000 Monte Carlo cases of ``bench_scale`` (0.3 s each), metrics only (``--traces
   none``), ``ehbench run -j 2`` in a fresh process: cases/s end to end and as % of twice the
   single-core ``evaluate`` throughput (target >= 90 %);
+- the ceilings these two ratios have on this machine, from the fixed cost of ``ehbench run``
+  (a fresh process running a one-case spec of the same base at ``-j 1``: interpreter,
+  imports, spec, numba cache load, one case, the file written): a ``-j 2`` whose workers
+  started for free and halved everything that grows with the cases would take F + (cold -j1
+  - F) / 2, so the cold ratio cannot exceed cold_j1 / that; and a Monte Carlo run that pays
+  F once cannot exceed N / (2k) / (F + N / (2k)) of twice the single-core throughput k;
 - the parent's peak resident memory while the Monte Carlo spec's cases are expanded, at
   1e4 and 1e6 cases (a fresh process streams ``iter_expand``; for 1e6 the design is drawn
   whole and the first EXPAND_BUILT cases are built, the generator holding one at a time:
@@ -125,6 +131,28 @@ def speedups(spec_path: Path, tmp: Path) -> dict[str, float]:
     }  # fmt: skip
 
 
+ONE_CASE = {"bench": ("      controller.k_o:", "      controller.k_o: [750]\n"),
+            "scale": ("    n: ", "    n: 1\n")}  # fmt: skip
+
+
+def fixed_cost_s(spec_text: str, name: str, tmp: Path) -> float:
+    """Best wall of ``ehbench run -j 1`` in a fresh process on a one-case version of the
+    spec (the first line starting with ONE_CASE[name][0] replaced, the rest of a grid's
+    axes dropped): what a run costs whatever its number of cases [s]."""
+    key, line = ONE_CASE[name]
+    lines = spec_text.splitlines(keepends=True)
+    k = next(i for i, s in enumerate(lines) if s.startswith(key))
+    lines[k] = line
+    if name == "bench":  # the grid's other axis goes too
+        del lines[k + 1 :]
+    path = tmp / f"one_{name}.yaml"
+    path.write_text("".join(lines))
+    best = math.inf
+    for _ in range(REPEAT):
+        best = min(best, bench_study._cold(path, tmp / f"one_{name}.h5", 1, repeat=1))
+    return best
+
+
 def monte_carlo(tmp: Path) -> dict[str, float]:
     """10k Monte Carlo cases, metrics only, -j 2 end to end against 2x single core."""
     spec_path = tmp / "mc.yaml"
@@ -137,6 +165,8 @@ def monte_carlo(tmp: Path) -> dict[str, float]:
         "mc_pct": 100 * r["cases_per_s"] / (2 * k),
         "mc_runner_pct": 100 * r["runner_cases_per_s"] / (2 * k),
         "mc_peak_parent_MB": r["peak_parent_MB"],
+        "mc_fixed_s": (f := fixed_cost_s(spec_path.read_text(), "scale", tmp)),
+        "mc_ceiling_pct": 100 * (n2k := MC_CASES / (2 * k)) / (f + n2k),
     }
 
 
@@ -171,9 +201,12 @@ def main() -> dict[str, float]:
     fig["kernel_ms_per_sim_s"] = kernel_ms_per_sim_s(spec_path)
     print(f"kernel: {fig['kernel_ms_per_sim_s']:.2f} ms per simulated second", flush=True)
     fig.update(speedups(spec_path, tmp))
+    fig["fixed_s"] = f = fixed_cost_s(bench_study.SPEC, "bench", tmp)
+    fig["cold_ceiling"] = fig["cold_j1_s"] / (f + (fig["cold_j1_s"] - f) / 2)
     print(
         f"-j2/-j1 on 200 cases, cold: {fig['cold_speedup']:.2f}x ({fig['cold_j1_s']:.2f} s / "
-        f"{fig['cold_j2_s']:.2f} s; target >= {t['cold']}x)\n"
+        f"{fig['cold_j2_s']:.2f} s; target >= {t['cold']}x; ceiling {fig['cold_ceiling']:.2f}x "
+        f"from the {fig['fixed_s']:.2f} s fixed cost of a one-case run)\n"
         f"-j2/-j1 on 200 cases, warm: {fig['warm_speedup']:.2f}x ({fig['warm_j1_s']:.2f} s / "
         f"{fig['warm_j2_s']:.2f} s; target >= {t['warm']}x)\n"
         f"store overhead, -j1, traces kept (defaults): {fig['store_pct']:.1f} % of the kernel "
@@ -186,7 +219,9 @@ def main() -> dict[str, float]:
     print(
         f"10k Monte Carlo, metrics only, -j2 end to end: {fig['mc_cases_per_s']:.0f} cases/s "
         f"= {fig['mc_pct']:.0f} % of 2 x {fig['mc_kernel_cases_per_s']:.0f} (single core; "
-        f"runner's own wall {fig['mc_runner_pct']:.0f} %; target >= {t['mc_pct']:g} %)",
+        f"runner's own wall {fig['mc_runner_pct']:.0f} %; target >= {t['mc_pct']:g} %; ceiling "
+        f"{fig['mc_ceiling_pct']:.0f} % from the {fig['mc_fixed_s']:.2f} s fixed cost of a "
+        f"one-case run)",
         flush=True,
     )
     fig.update(expansion_memory(tmp))
