@@ -19,7 +19,8 @@ from typer.testing import CliRunner
 from ehbench.cli import app
 from ehbench.sim.evaluate import evaluate as real_evaluate
 from ehbench.sim.metrics import ALL_METRIC_KEYS
-from ehbench.store import Journal, lock, pending_runs, read_table
+from ehbench.store import Journal, lock, pending_runs, read_run, read_table
+from ehbench.store.runs import stored_ids
 from ehbench.study import runner
 from ehbench.study.groups import expand, unique_cases
 from ehbench.study.spec import load_spec
@@ -221,7 +222,7 @@ def _check_consistent(out: Path, listed: dict[str, str]) -> int:
         return 0
     records = read_table(out)
     with h5py.File(out, "r") as f:
-        runs = sorted(f["runs"])
+        runs = sorted(stored_ids(f))
         table = [r.decode() for r in f["metrics"]["run_id"]]
     assert len(table) == len(set(table)) == len(runs) and sorted(table) == runs
     assert {r.run_id for r in records} == set(runs) and set(runs) <= set(listed)
@@ -317,11 +318,11 @@ def test_trace_options_reach_the_file(tmp_path, flag):
     out = tmp_path / "r.h5"
     assert _invoke("run", _spec(tmp_path), "-o", out, "-j", "1", flag).exit_code == 0
     rid = read_table(out)[0].run_id
+    info = read_run(out, rid)
     with h5py.File(out, "r") as f:
-        g = f["runs"][rid]
-        info = json.loads(g.attrs["info"])
         if flag == "--traces=none":
-            assert "traces" not in g and info["traces"] is None
+            assert len(f["traces"]) == 0 and info["traces"] is None
         else:
-            assert g["traces"].dtype == (np.float32 if flag == "--float32" else np.float64)
+            (d,) = f["traces"].values()
+            assert d.dtype == (np.float32 if flag == "--float32" else np.float64)
             assert info["traces"]["step"] == (5 if "decimated" in flag else 1)

@@ -21,6 +21,7 @@ from ehbench.store import (
     read_table,
     read_trajectory,
 )
+from ehbench.store.runs import stored_ids
 from ehbench.study import runner
 from ehbench.study.groups import expand, unique_cases
 from ehbench.study.runner import RunOptions, run_case, run_study
@@ -73,7 +74,7 @@ def test_run_lists_every_case_and_stores_each_run_once(tmp_path):
         (c.study, c.label, c.run_id) for c in cases
     ]
     with h5py.File(out, "r") as f:
-        assert sorted(f["runs"]) == sorted({c.run_id for c in cases})
+        assert sorted(stored_ids(f)) == sorted({c.run_id for c in cases})
         assert len(f["metrics"]) == 3
     assert not Journal.path_for(out).exists() and not out.with_name("r.h5.lock").exists()
     # the stored metrics are those of the case, computed independently here

@@ -47,7 +47,9 @@ def _zero_trace_chunk(src: Path, dst: Path, run_id: str) -> None:
     """A copy of ``src`` with the first compressed trace chunk of one run zeroed."""
     shutil.copyfile(src, dst)
     with h5py.File(src, "r") as f:
-        info = f["runs"][run_id]["traces"].id.get_chunk_info(0)
+        row = f["run_info"][f["run_info"]["run_id"] == run_id.encode()][0]
+        d = f["traces"][row["traces"].decode()]
+        info = d.id.get_chunk_info_by_coord((0, row["start"]))
     with open(dst, "r+b") as fh:
         fh.seek(info.byte_offset)
         fh.write(bytes(info.size))

@@ -16,6 +16,7 @@ from ehbench import store
 from ehbench.analysis import regress as rg
 from ehbench.store import ResultsError, read_table, read_trajectory, stale_runs
 from ehbench.store.layout import check_writable
+from ehbench.store.runs import stored_ids
 from ehbench.study.runner import RunOptions, run_study
 from ehbench.study.spec import load_spec
 
@@ -74,7 +75,7 @@ def test_runs_no_longer_in_the_spec_stay_as_stale_until_pruned(tmp_path):
     assert pruned.store_notes == ["dropped 1 runs no longer in the spec"]
     assert stale_runs(out) == []
     with h5py.File(out) as f:
-        assert sorted(f["runs"]) == sorted(r.run_id for r in read_table(out))
+        assert sorted(stored_ids(f)) == sorted(r.run_id for r in read_table(out))
         assert "stale" not in f
 
 

@@ -43,6 +43,7 @@ from ehbench.store import (
     stale_runs,
     status_counts,
 )
+from ehbench.store.runs import stored_ids
 from ehbench.study.groups import expand
 from ehbench.study.runner import run_case
 from ehbench.study.spec import load_spec
@@ -127,7 +128,10 @@ def test_traces_are_chunked_and_compressed_for_plain_h5py(tmp_path, smoke, codec
     if codec == "lz4":
         import hdf5plugin  # noqa: F401 - plain h5py reads Blosc after this import
     with h5py.File(out, "r") as f:
-        d = f["runs"][cases[0].run_id]["traces"]
+        (row,) = f["run_info"][()]
+        assert row["run_id"].decode() == cases[0].run_id and row["start"] == 0
+        assert list(f["traces"]) == [row["traces"].decode()]  # one dataset per layout
+        d = f["traces"][row["traces"].decode()]
         filters = d.id.get_create_plist()
         ids = [filters.get_filter(j)[0] for j in range(filters.get_nfilters())]
         assert ids == ([32001] if codec == "lz4" else [h5py.h5z.FILTER_SHUFFLE, 1])
@@ -138,19 +142,30 @@ def test_traces_are_chunked_and_compressed_for_plain_h5py(tmp_path, smoke, codec
         traj = simulate(cases[0].case)
         assert np.array_equal(d[CORE_CHANNELS.index("F")], traj["F"])
         assert f.attrs["format"] == "ehbench-results"
-        assert json.loads(f["runs"][cases[0].run_id].attrs["info"])["traces"]["codec"] == codec
+        assert d.attrs["codec"] == codec and d.maxshape == (len(CORE_CHANNELS), None)
+        assert "runs" not in f  # no HDF5 object per run
 
 
+#: the recipe of docs/results-format.md ("Reading without ehbench"), line for line, with
+#: the run id and file from the command line and a print of what it read
 PLAIN_READER = """
 import json, sys
 import h5py{plugin}
+import numpy as np
+
 with h5py.File(sys.argv[1], "r") as f:
-    g = f["runs"][sys.argv[2]]
-    info = json.loads(g.attrs["info"])
-    rows = json.loads(g["traces"].attrs["channels"])
-    F = g["traces"][rows.index("F")]
-    t = [k * info["traces"]["step"] * info["Ts"] for k in range(F.shape[0])]
-    print(json.dumps([info["traces"]["codec"], len(t), float(F.sum()),
+    keys = json.loads(f.attrs["metric_keys"])
+    table = f["metrics"][()]                         # every run's metrics: one read
+    runs = f["run_info"][()]                         # where every run is: one read
+    row = runs[runs["run_id"] == sys.argv[2].encode()][0]
+    at, n = row["case_at"], row["case_len"]
+    case = json.loads(f["text"][at : at + n].tobytes())        # the case, SI
+    d = f["traces"][row["traces"].decode()]          # the run's trace layout
+    rows = json.loads(d.attrs["channels"])
+    start, n_stored = row["start"], row["n_stored"]
+    F = d[rows.index("F"), start : start + n_stored]            # pressure force [N]
+    t = np.arange(n_stored) * row["step"] * row["Ts"]          # time [s]
+    print(json.dumps([d.attrs["codec"], len(t), float(F.sum()), case["label"],
                       "ehbench" in sys.modules, "numba" in sys.modules]))
 """
 
@@ -169,9 +184,10 @@ def test_a_trace_reads_with_plain_h5py_as_documented(tmp_path, smoke, codec):
     done = subprocess.run([sys.executable, str(script), str(out), rid], capture_output=True,
                           text=True, env=env, cwd=tmp_path)  # fmt: skip
     assert done.returncode == 0, done.stderr
-    got_codec, n, total, had_ehbench, had_numba = json.loads(done.stdout)
+    got_codec, n, total, label, had_ehbench, had_numba = json.loads(done.stdout)
     traj = simulate(cases[0].case)
     assert (got_codec, n, had_ehbench, had_numba) == (codec, traj["F"].shape[0], False, False)
+    assert label == cases[0].label
     assert total == float(traj["F"].sum())
     if codec == "lz4":  # without the plugin, plain h5py cannot decompress the chunks
         script.write_text(PLAIN_READER.format(plugin=""))
@@ -185,8 +201,10 @@ def test_long_traces_span_several_chunks(tmp_path):
     c = expand(long)[0]
     out, _ = _write(tmp_path, long, [c])
     with h5py.File(out, "r") as f:
-        d = f["runs"][c.run_id]["traces"]
-        assert d.shape[1] == 9001 and d.id.get_num_chunks() == 2
+        (row,) = f["run_info"][()]
+        d = f["traces"][row["traces"].decode()]
+        assert row["n_stored"] == 9001 and d.id.get_num_chunks() == 2
+        assert d.shape[1] == 2 * d.chunks[1] == 2 * 8192  # the last chunk padded
     assert np.array_equal(read_trajectory(out, c.run_id)["x_p"], simulate(c.case)["x_p"])
 
 
@@ -218,7 +236,7 @@ def test_no_traces_mode(tmp_path, smoke):
     spec, cases = smoke
     out, _ = _write(tmp_path, spec, cases[:1], TraceOptions(mode="none"))
     with h5py.File(out, "r") as f:
-        assert "traces" not in f["runs"][cases[0].run_id]
+        assert f["run_info"]["traces"][0] == b"" and len(f["traces"]) == 0
     with pytest.raises(ResultsError, match="stored without traces"):
         read_trajectory(out, cases[0].run_id)
 
@@ -359,7 +377,7 @@ def test_commit_keeps_old_runs_unlisted_ones_as_stale_and_drops_the_unkept(tmp_p
     assert all(np.array_equal(got[k], traj_before[k]) for k in got)
     assert [r.run_id for r in stale_runs(out)] == [cases[0].run_id]  # kept, not listed
     with h5py.File(out, "r") as f:
-        assert sorted(f["runs"]) == sorted(c.run_id for c in [cases[0], *listed])
+        assert sorted(stored_ids(f)) == sorted(c.run_id for c in [cases[0], *listed])
         assert len(f["metrics"]) == 4
     assert len(provenance(out)["sessions"]) == 2
     keep = frozenset(c.run_id for c in listed)  # case 0 not kept (--prune): dropped
@@ -368,7 +386,7 @@ def test_commit_keeps_old_runs_unlisted_ones_as_stale_and_drops_the_unkept(tmp_p
         c.run_id for c in listed
     ]
     with h5py.File(out, "r") as f:
-        assert sorted(f["runs"]) == sorted(c.run_id for c in listed)
+        assert sorted(stored_ids(f)) == sorted(c.run_id for c in listed)
         assert len(f["metrics"]) == 3 and "stale" not in f
 
 
@@ -532,7 +550,6 @@ def test_the_verdict_is_journalled_and_stored_beside_the_status(tmp_path):
         names = f["metrics"].dtype.names
         assert names[:4] == ("run_id", "status", "verdict", "message")
         assert [v.decode() for v in f["metrics"]["verdict"]] == list(VERDICTS)
-        assert [f["runs"][r.run_id].attrs["verdict"] for r in results] == list(VERDICTS)
     records = read_table(out)
     assert [r.verdict for r in records] == list(VERDICTS)
     assert [read_run(out, r.run_id)["verdict"] for r in results] == list(VERDICTS)

@@ -78,7 +78,7 @@ def test_the_old_file_has_no_verdict_column_and_derives_verdicts_from_the_status
 
 def test_the_old_file_has_its_provenance_case_run_and_traces():
     prov = store.provenance(OLD)
-    assert prov["format"] == store.FORMAT and prov["format_version"] == store.FORMAT_VERSION
+    assert prov["format"] == store.FORMAT and prov["format_version"] == 1  # as written then
     assert prov["spec_name"] == "smoke" and prov["metric_keys"] == list(EXPECTED[0]["metrics"])
     assert len(prov["sessions"]) == 1 and prov["sessions"][0]["started"].endswith("+0000")
     rid = EXPECTED[0]["run_id"]

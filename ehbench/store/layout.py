@@ -1,23 +1,35 @@
 """The HDF5 layout of a results file in one place: format, object names, trace storage
 constants, the paths of the files beside it, and the store's errors.
 
-Layout (``docs/results-format.md``)::
+Layout of format 2 (``docs/results-format.md``; format 1 in the next block)::
 
     /                       attrs: format, format_version, spec_name, spec_text, metric_keys,
                             provenance of the latest session (versions, git, host, times)
     /provenance             JSON list of every session (invocation of ``ehbench run``)
-    /runs/<run_id>          one group per run: attrs status, verdict, message, case (JSON),
-                            metrics (float64, metric_keys order), info (JSON)
-    /runs/<run_id>/traces   (channels, samples) float64 or float32, chunked, Blosc-LZ4 (the
-                            default) or shuffle+deflate (``--codec zlib``); attr channels
     /index                  one row per listed case: study, position, label, run_id,
                             controller, params (JSON), given (JSON)
     /stale                  (only if any) the same columns for the stored runs the spec no
                             longer lists: kept until ``ehbench run --prune``
     /metrics                one row per stored run (stale ones too): run_id, status,
-                            verdict, message, one column per metric (files written before
-                            verdicts: no verdict column)
+                            verdict, message, one column per metric
+    /run_info               one row per stored run, in the order of /metrics: run_id,
+                            n_samples, n_planned, Ts, kernel_s, session, traces (the name of
+                            its dataset in /traces, '' for none), start, n_stored, step,
+                            case_at, case_len, traceback_at, traceback_len
+    /traces/<name>          one chunked, extendable dataset (channels, samples) per trace
+                            layout (channels, dtype, codec, chunk length): attrs channels
+                            (JSON), codec; a run's samples start on a chunk boundary
+    /text                   uint8, append-only (deflate): the case JSON and traceback of
+                            every run, at (case_at, case_len) and (traceback_at, ...)
     /analysis/<study>       the analysis of a sampled study (:mod:`ehbench.store.analysis_io`)
+
+Format 1 (still read; continued files are migrated to format 2 at their next commit)::
+
+    /runs/<run_id>          one group per run: attrs status, verdict, message, case (JSON),
+                            metrics (float64, metric_keys order), info (JSON)
+    /runs/<run_id>/traces   (channels, samples) float64 or float32, chunked, Blosc-LZ4 (the
+                            default) or shuffle+deflate (``--codec zlib``); attr channels
+    /index, /stale, /metrics as in format 2 (files written before verdicts: no verdict column)
 """
 
 from __future__ import annotations
@@ -30,7 +42,12 @@ from ehbench.core.errors import EhbenchError
 from ehbench.sim.trajectory import CHANNELS
 
 FORMAT = "ehbench-results"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  #: 1: one HDF5 group per run; 2: tables and one dataset per trace layout
+RUNS_V1 = "runs"  #: format 1: the group of run groups
+RUN_INFO = "run_info"  #: format 2: the table of where each run is
+TRACES = "traces"  #: format 2: the group of trace datasets
+TEXT = "text"  #: format 2: the append-only text (case JSON, tracebacks)
+TEXT_CHUNK = 1 << 16  #: bytes per chunk of /text
 LIBVER = ("v110", "latest")  # HDF5 >= 1.10 object formats: smaller and faster to create
 CORE_CHANNELS = ("F", "F_d", "i", "x_p", "p_b", "p_t", "x_v")
 ALL_CHANNELS = CHANNELS[1:]  # every channel but t (t = k Ts is rebuilt on reading)

@@ -48,9 +48,16 @@ def _lz4(block: np.ndarray) -> bytes:
 _CODECS = {"lz4": _lz4, "zlib": _deflate}
 
 
-def pack_trace(data: np.ndarray, opts: TraceOptions) -> PackedTrace | None:
+def pack_trace(
+    data: np.ndarray, opts: TraceOptions, n_planned: int | None = None
+) -> PackedTrace | None:
     """Select, decimate, cast and compress a trajectory ``data[k, j]`` (CHANNELS order) into
-    chunks an HDF5 dataset with the codec's filters reads directly."""
+    chunks an HDF5 dataset with the codec's filters reads directly.
+
+    The chunk length is that of the planned run (``n_planned`` samples, else those given),
+    at most CHUNK_SAMPLES: a run that stopped early has the chunk length of the complete
+    runs of its kind, so that its traces go into the same dataset (one per trace layout in
+    format 2), in a last chunk padded with zeros."""
     if opts.mode == "none":
         return None
     names = CHANNEL_SETS[opts.channels]
@@ -58,7 +65,8 @@ def pack_trace(data: np.ndarray, opts: TraceOptions) -> PackedTrace | None:
     dtype = np.float32 if opts.float32 else np.float64
     arr = np.ascontiguousarray(data[::step, [CHANNELS.index(c) for c in names]].T, dtype=dtype)
     n = arr.shape[1]
-    chunk_len = max(1, min(n, CHUNK_SAMPLES))
+    planned = n if n_planned is None else max(n, -(-n_planned // step))
+    chunk_len = max(1, min(planned, CHUNK_SAMPLES))
     compress = _CODECS[opts.codec]
     chunks = []
     for start in range(0, n, chunk_len):

@@ -11,6 +11,7 @@ from typing import Any
 import h5py
 import numpy as np
 
+from ehbench.store import runs as runs_io
 from ehbench.store.checksum import check_heaps, verify
 from ehbench.store.journal import pending_runs
 from ehbench.store.layout import (
@@ -20,7 +21,6 @@ from ehbench.store.layout import (
     ResultsError,
     as_str,
     journal_path,
-    load_filters,
 )
 from ehbench.store.records import RunRecord, derived_verdict
 
@@ -154,48 +154,24 @@ def studies(source: str | Path | h5py.File) -> list[str]:
     return list(dict.fromkeys(names))
 
 
-def _run(f: h5py.File, run_id: str) -> h5py.Group:
-    if run_id not in f["runs"]:
-        raise ResultsError(f"run {run_id}: not in {f.filename}")
-    return f["runs"][run_id]
-
-
 def read_run(source: str | Path | h5py.File, run_id: str) -> dict[str, Any]:
     """status, verdict, message, metrics {key: value} and info (samples, Ts, kernel time,
     traces); the verdict of a run stored before verdicts is derived from its status."""
     with opened(source) as f, reading(f, f"run {run_id}"):
-        g = _run(f, run_id)
-        keys = json.loads(f.attrs["metric_keys"])
-        status = as_str(g.attrs["status"])
-        verdict = g.attrs.get("verdict")
-        return {
-            "run_id": run_id,
-            "status": status,
-            "verdict": derived_verdict(status) if verdict is None else as_str(verdict),
-            "message": as_str(g.attrs["message"]),
-            "metrics": dict(zip(keys, map(float, g.attrs["metrics"]), strict=True)),
-            **json.loads(g.attrs["info"]),
-        }
+        return runs_io.run_record(f, run_id, json.loads(f.attrs["metric_keys"]))
 
 
 def read_case(source: str | Path | h5py.File, run_id: str) -> dict[str, Any]:
     """The run's Case as the plain dict of ``Case.to_dict()`` (SI; the first listing's label)."""
     with opened(source) as f, reading(f, f"run {run_id}"):
-        return json.loads(_run(f, run_id).attrs["case"])
+        return json.loads(runs_io.case_json(f, run_id))
 
 
 def read_trajectory(source: str | Path | h5py.File, run_id: str) -> dict[str, np.ndarray]:
     """The stored channels of a run by name, with ``t`` [s] rebuilt as k Ts (SI)."""
     with opened(source) as f, reading(f, f"the traces of run {run_id}"):
-        g = _run(f, run_id)
-        info = json.loads(g.attrs["info"])
-        if info["traces"] is None:
-            raise ResultsError(f"run {run_id}: stored without traces (--traces none)")
-        if info["traces"].get("codec", "zlib") != "zlib":
-            load_filters()
-        data = g["traces"][()]
-    tr = info["traces"]
-    t = np.arange(0, info["n_samples"], tr["step"]) * info["Ts"]
+        tr, n_samples, Ts, data = runs_io.trace_data(f, run_id)
+    t = np.arange(0, n_samples, tr["step"]) * Ts
     return {"t": t, **{name: data[j] for j, name in enumerate(tr["channels"])}}
 
 

@@ -1,9 +1,10 @@
 """Salvage: what can still be read of a damaged results file, recovered into a new one.
 
-:func:`salvage` never modifies the damaged file. It reads it run by run, each run's group,
-case, metrics and traces (decompressed, to prove they read) inside its own ``try``, so that
-an HDF5 error loses that run only, and writes the runs that read whole into a new results
-file with the store's own :class:`~ehbench.store.write.Writer`: index (or stale listing)
+:func:`salvage` never modifies the damaged file. It reads it run by run (either format:
+:mod:`~ehbench.store.runs`), each run's record, case, metrics and traces (decompressed, to
+prove they read) inside its own ``try``, so that an HDF5 error loses that run only, and
+writes the runs that read whole into a new results file (format 2) with the store's own
+:class:`~ehbench.store.write.Writer`: index (or stale listing)
 rebuilt from what could be read, provenance carried over plus a ``salvaged`` session, a
 fresh checksum sidecar. Its checksum sidecar is not consulted (the file is known to be
 damaged). A global heap that would make libhdf5 loop forever
@@ -16,7 +17,6 @@ redo them).
 from __future__ import annotations
 
 import json
-import math
 import shutil
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -29,18 +29,19 @@ import numpy as np
 
 from ehbench.core.clock import now_iso
 from ehbench.sim.metrics import ALL_METRIC_KEYS
+from ehbench.store import runs as runs_io
 from ehbench.store.checksum import damaged_heaps
 from ehbench.store.layout import (
     FORMAT,
     FORMAT_VERSION,
+    RUN_INFO,
     STALE,
     ResultsError,
     as_str,
     beside,
     check_writable,
-    load_filters,
 )
-from ehbench.store.records import Listing, PackedTrace, RunResult, derived_verdict
+from ehbench.store.records import Listing, RunResult
 from ehbench.store.write import Writer
 
 _ROOT_SKIP = ("metric_keys",)  # written by the Writer from this version's keys
@@ -118,16 +119,19 @@ def _salvage_open(f: h5py.File, src: Path, dst: Path, notes: list[str]) -> Salva
     keys = _metric_keys(f, lost)
     listed = _listing_rows(f, "index", lost)
     stale = _listing_rows(f, STALE, lost) if STALE in f else []
-    ids = _try(f, "/runs", lost, lambda: list(f["runs"])) or []
+    where = "/runs" if _try(f, "the format version", [], lambda: runs_io.version(f)) == 1 \
+        else f"/{RUN_INFO}"  # fmt: skip
+    ids = _try(f, where, lost, lambda: runs_io.stored_ids(f)) or []
     results: dict[str, tuple[RunResult, str]] = {}
     for rid in ids:
-        got = _try(f, f"run {rid}", lost, lambda rid=rid: _read_run(f["runs"][rid], rid, keys))
+        got = _try(f, f"run {rid}", lost,
+                   lambda rid=rid: runs_io.stored_result(f, rid, keys)[:2])  # fmt: skip
         if got is not None:
             results[rid] = got
     listings, stale_listings = _listings(results, listed, stale, notes)
     for rid in dict.fromkeys(as_str(r["run_id"]) for r in [*listed, *stale]):
         if rid not in ids:
-            lost.append((f"run {rid}", "listed, but its group is not in /runs"))
+            lost.append((f"run {rid}", f"listed, but not stored in {where}"))
     for name in ("analysis", "onset"):
         if _try(f, f"/{name}", [], lambda name=name: name in f):
             notes.append(f"/{name} not salvaged (ehbench {'run' if name == 'analysis' else name}"
@@ -184,37 +188,6 @@ def _listing_rows(f: h5py.File, name: str, lost: list[tuple[str, str]]) -> list[
     """The rows of the listing table ``name`` in order ([] if it cannot be read)."""
     rows = _try(f, f"/{name}", lost, lambda: f[name][()])
     return list(rows) if rows is not None else []
-
-
-def _read_run(g: h5py.Group, rid: str, keys: list[str]) -> tuple[RunResult, str]:
-    """(the run as a worker would return it, its case JSON); raises if any part fails."""
-    attrs = {k: g.attrs[k] for k in ("status", "message", "case", "metrics", "info")}
-    status = as_str(attrs["status"])
-    verdict = as_str(g.attrs["verdict"]) if "verdict" in g.attrs else derived_verdict(status)
-    info = json.loads(attrs["info"])
-    stored = dict(zip(keys, map(float, attrs["metrics"]), strict=True))
-    metrics = tuple(stored.get(k, math.nan) for k in ALL_METRIC_KEYS)
-    trace = _read_trace(g, info["traces"]) if info.get("traces") is not None else None
-    res = RunResult(rid, status, as_str(attrs["message"]), metrics, int(info["n_samples"]),
-                    int(info["n_planned"]), float(info["Ts"]), float(info.get("kernel_s", 0.0)),
-                    trace=trace, traceback=str(info.get("traceback", "")),
-                    verdict=verdict)  # fmt: skip
-    return res, as_str(attrs["case"])
-
-
-def _read_trace(g: h5py.Group, desc: dict[str, Any]) -> PackedTrace:
-    """The run's traces as their stored compressed chunks, after a full decompressing read
-    (a damaged chunk raises here)."""
-    codec = str(desc.get("codec", "zlib"))  # files written before codecs: zlib
-    if codec != "zlib":
-        load_filters()
-    d = g["traces"]
-    d[()]  # every chunk decompressed: proves they read
-    chunk_len = int(d.chunks[1])
-    n = int(d.shape[1])
-    chunks = tuple(bytes(d.id.read_direct_chunk((0, j))[1]) for j in range(0, n, chunk_len))
-    return PackedTrace(tuple(desc["channels"]), str(desc["dtype"]), int(desc["n_stored"]),
-                       chunk_len, int(desc["step"]), chunks, codec)  # fmt: skip
 
 
 def _listings(

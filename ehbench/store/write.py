@@ -13,9 +13,10 @@ from typing import Any
 
 import h5py
 import numpy as np
-from h5py import h5a, h5d, h5g, h5p, h5s, h5t, h5z
+from h5py import h5d, h5p, h5s, h5t, h5z
 
 from ehbench.sim.metrics import ALL_METRIC_KEYS
+from ehbench.store import runs as runs_io
 from ehbench.store.atomic import put_in_place
 from ehbench.store.checksum import verify
 from ehbench.store.journal import Journal
@@ -23,8 +24,15 @@ from ehbench.store.layout import (
     BLOSC_FILTER,
     BLOSC_LEVEL,
     DEFLATE_LEVEL,
+    FORMAT,
+    FORMAT_VERSION,
     LIBVER,
+    RUN_INFO,
+    RUNS_V1,
     STALE,
+    TEXT,
+    TEXT_CHUNK,
+    TRACES,
     as_str,
     beside,
     load_filters,
@@ -37,13 +45,15 @@ class Writer:
     finish and put in place atomically by :meth:`commit`.
 
     It starts as a byte copy of the current file when that has runs to keep (a fast copy,
-    not a rewrite of every run), else empty; stored runs that are not in ``keep`` are deleted
-    at the start (``--prune`` or a forced run: the runner decides), kept runs that the
-    listing no longer holds stay as *stale* runs (listed in ``/stale``, not in ``/index``),
-    :meth:`add` writes one run (replacing a stored one of the same id), and :meth:`commit`
-    writes the tables and provenance, fsyncs, renames and fsyncs the directory. The next
-    :meth:`add` starts from a copy again. The temporary file is not crash-safe and need not
-    be: the journal holds the runs, and the next run deletes a leftover.
+    not a rewrite of every run; a format-1 file is migrated instead: a new file with its
+    kept runs' traces copied chunk by chunk, compressed as they were), else empty; stored
+    runs that are not in ``keep`` are dropped at the start (``--prune`` or a forced run: the
+    runner decides), kept runs that the listing no longer holds stay as *stale* runs (listed
+    in ``/stale``, not in ``/index``), :meth:`add` writes one run (replacing a stored one of
+    the same id), and :meth:`commit` writes the tables and provenance, fsyncs, renames and
+    fsyncs the directory. The next :meth:`add` starts from a copy again. The temporary file
+    is not crash-safe and need not be: the journal holds the runs, and the next run deletes
+    a leftover.
     """
 
     def __init__(
@@ -66,27 +76,32 @@ class Writer:
         self._f: h5py.File | None = None
         self._rows: dict[str, tuple] = {}  # run_id -> (status, message, metrics, verdict)
         self._stale: list[tuple] = []  # /stale rows of kept runs no longer listed
-        self._runs: _RunWriter | None = None
+        self._runs: _Runs | None = None
 
     def _open(self) -> h5py.File:
         if self.keep and self.out.exists():
             verify(self.out)  # damage is not copied and blessed with a new checksum
-            shutil.copyfile(self.out, self.tmp)
-            f = h5py.File(self.tmp, "r+", libver=LIBVER)
+            with h5py.File(self.out, "r") as old:
+                v1 = runs_io.version(old) < 2
+            if v1:
+                f, self._runs = _migrate(self.out, self.tmp, self.keep, self.session)
+            else:
+                shutil.copyfile(self.out, self.tmp)
+                f = h5py.File(self.tmp, "r+", libver=LIBVER)
+                self._runs = _Runs(f, self.session)
         else:
-            f = h5py.File(self.tmp, "w", libver=LIBVER, fs_strategy="fsm", fs_persist=True)
+            f = _new_file(self.tmp)
+            self._runs = _Runs(f, self.session)
         old = {as_str(r["run_id"]): r for r in f["metrics"][()]} if "metrics" in f else {}
         where = _old_listings(f)
-        runs = f.require_group("runs")
         self._rows, self._stale = {}, []
-        for rid in list(runs):
+        for rid in list(self._runs.rows):
             if rid in self.keep and rid in old:
                 self._rows[rid] = _old_row(old[rid])
                 if rid not in self.listed:
                     self._stale += where.get(rid, [("", -1, "", rid, "", "{}", "{}")])
             else:
-                del runs[rid]
-        self._runs = _RunWriter(self.session)
+                self._runs.drop(rid)
         self._f = f
         return f
 
@@ -95,12 +110,10 @@ class Writer:
         item = self.listed.get(res.run_id) or self.stale.get(res.run_id)
         if item is None:
             return
-        f = self._f if self._f is not None else self._open()
-        runs = f["runs"]
-        if res.run_id in runs:
-            del runs[res.run_id]
+        if self._f is None:
+            self._open()
         assert self._runs is not None
-        self._runs.run(runs, item, res)
+        self._runs.add(res, item.case_json, self.session)
         if res.run_id not in self.listed and res.run_id not in self._rows:
             i = item
             self._stale.append((i.study, i.position, i.label, i.run_id, i.controller,
@@ -112,7 +125,9 @@ class Writer:
         runs (stale ones not counted)."""
         try:
             f = self._f if self._f is not None else self._open()
-            _write_tables(f, self.listings, self._rows, root, sessions)
+            order = _write_tables(f, self.listings, self._rows, root, sessions)
+            assert self._runs is not None
+            self._runs.finish(order)
             _write_stale(f, self._stale)
             f.close()
             self._f = None
@@ -129,6 +144,39 @@ class Writer:
             self._f.close()
             self._f = None
         self.tmp.unlink(missing_ok=True)
+
+
+def _new_file(path: Path) -> h5py.File:
+    """An empty file, with persistent free-space management (rewritten tables reuse space)."""
+    return h5py.File(path, "w", libver=LIBVER, fs_strategy="fsm", fs_persist=True)
+
+
+#: what a migration copies as it is (the tables are read by the writer, then rewritten)
+_V1_SKIP = (RUNS_V1,)
+
+
+def _migrate(out: Path, tmp: Path, keep: set[str], session: int) -> tuple[h5py.File, _Runs]:
+    """A format-1 file as a new format-2 file in ``tmp``: every object but ``/runs`` copied,
+    the kept runs' records, cases and compressed trace chunks moved into the tables, the
+    trace datasets and ``/text`` (each run keeps its session)."""
+    f = _new_file(tmp)
+    try:
+        with h5py.File(out, "r") as src:
+            for key, value in src.attrs.items():
+                f.attrs[key] = value
+            for name in src:
+                if name not in _V1_SKIP:
+                    src.copy(src[name], f, name=name)
+            keys = json.loads(src.attrs["metric_keys"])
+            runs = _Runs(f, session)
+            for rid in runs_io.stored_ids(src):
+                if rid in keep:
+                    res, case, old_session = runs_io.stored_result(src, rid, keys)
+                    runs.add(res, case, old_session)
+    except BaseException:
+        f.close()
+        raise
+    return f, runs
 
 
 def commit(
@@ -189,9 +237,9 @@ def _write_tables(
     rows: dict[str, tuple],
     root: dict[str, Any],
     sessions: list[dict[str, Any]],
-) -> None:
+) -> list[str]:
     """Root attributes, /provenance, /index (the listed runs) and /metrics (every run in
-    ``rows``, stale ones last)."""
+    ``rows``, stale ones last); returns the run ids in the order of /metrics."""
     for name in ("provenance", "index", "metrics"):
         if name in f:
             del f[name]
@@ -205,63 +253,95 @@ def _write_tables(
     order += [rid for rid in rows if rid not in listed]  # stale runs, after the listed ones
     _write_index(f, [item for item in listings if item.run_id in rows])
     _write_metrics(f, [(rid, *rows[rid]) for rid in order])
+    f.attrs["format"], f.attrs["format_version"] = FORMAT, FORMAT_VERSION  # what is written
+    return order
 
 
-_VLEN = h5py.string_dtype()
+class _TraceSet:
+    """One dataset of ``/traces``: a trace layout (channels, dtype, codec, chunk length),
+    grown by doubling and cut to its used length at the commit."""
+
+    def __init__(self, ds: h5py.Dataset) -> None:
+        self.did = ds.id
+        self.n_rows = int(ds.shape[0])
+        self.chunk_len = int(ds.chunks[1])
+        self.used = self.capacity = int(ds.shape[1])
+
+    def add(self, t: PackedTrace) -> int:
+        """Write the trace's chunks from the next chunk boundary; returns its start."""
+        start, step = self.used, self.chunk_len
+        need = start + len(t.chunks) * step
+        if need > self.capacity:
+            self.capacity = max(need, 2 * self.capacity, 64 * step)
+            self.did.set_extent((self.n_rows, self.capacity))
+        for j, chunk in enumerate(t.chunks):
+            self.did.write_direct_chunk((0, start + j * step), chunk)
+        self.used = need
+        return start
+
+    def finish(self) -> None:
+        if self.capacity != self.used:
+            self.did.set_extent((self.n_rows, self.used))
+            self.capacity = self.used
 
 
-class _RunWriter:
-    """Run groups through HDF5's low-level API (about half the cost of h5py's high level),
-    with the property lists, types and dataspaces made once per commit."""
+class _Runs:
+    """The runs of a format-2 file being written: ``/run_info`` rows (kept in memory,
+    written by :meth:`finish`), the trace datasets (chunks written at once by direct chunk
+    writes) and ``/text`` (case JSON and tracebacks, appended in blocks)."""
 
-    def __init__(self, session: int) -> None:
+    _FLUSH = 1 << 22  #: bytes of text buffered before they are appended
+
+    def __init__(self, f: h5py.File, session: int) -> None:
+        self.f = f
         self.session = session
-        self.gcpl = h5p.create(h5p.GROUP_CREATE)
-        self.gcpl.set_obj_track_times(False)  # no timestamps: same content, same bytes
-        self.vlen = h5t.py_create(_VLEN, logical=True)
-        self.spaces: dict[tuple[int, ...], Any] = {(): h5s.create(h5s.SCALAR)}
-        self.dcpls: dict[tuple[int, int, str], Any] = {}
+        self.rows: dict[str, tuple] = {}
+        if RUN_INFO in f:
+            for r in f[RUN_INFO][()]:
+                self.rows[as_str(r["run_id"])] = tuple(r.item())
+        self.sets: dict[tuple, tuple[str, _TraceSet]] = {}
+        for name, ds in f.require_group(TRACES).items():
+            key = (tuple(json.loads(ds.attrs["channels"])), ds.dtype.name,
+                   as_str(ds.attrs["codec"]), int(ds.chunks[1]))  # fmt: skip
+            self.sets[key] = (name, _TraceSet(ds))
+        if TEXT not in f:
+            f.create_dataset(TEXT, shape=(0,), maxshape=(None,), dtype=np.uint8,
+                             chunks=(TEXT_CHUNK,), compression="gzip",
+                             compression_opts=DEFLATE_LEVEL, track_times=False)  # fmt: skip
+        self.text = f[TEXT]
+        self.text_end = int(self.text.shape[0])
+        self.pending: list[bytes] = []
+        self.pending_n = 0
 
-    def _space(self, shape: tuple[int, ...]) -> Any:
-        if shape not in self.spaces:
-            self.spaces[shape] = h5s.create_simple(shape)
-        return self.spaces[shape]
+    def _put_text(self, text: str) -> tuple[int, int]:
+        if not text:
+            return 0, 0
+        b = text.encode()
+        at = self.text_end + self.pending_n
+        self.pending.append(b)
+        self.pending_n += len(b)
+        if self.pending_n >= self._FLUSH:
+            self._flush()
+        return at, len(b)
 
-    def attr(self, oid: Any, name: str, value: Any) -> None:
-        if isinstance(value, str):
-            h5a.create(oid, name.encode(), self.vlen, self.spaces[()]).write(
-                np.array(value, dtype=_VLEN)
-            )
+    def _flush(self) -> None:
+        if not self.pending_n:
             return
-        arr = np.asarray(value, dtype=np.float64)
-        h5a.create(oid, name.encode(), h5t.IEEE_F64LE, self._space(arr.shape)).write(arr)
+        data = np.frombuffer(b"".join(self.pending), dtype=np.uint8)
+        end = self.text_end + len(data)
+        self.text.resize((end,))
+        self.text[self.text_end : end] = data
+        self.text_end, self.pending, self.pending_n = end, [], 0
 
-    def run(self, runs: h5py.Group, item: Listing, res: RunResult) -> None:
-        gid = h5g.create(runs.id, res.run_id.encode(), gcpl=self.gcpl)
-        info = {
-            "n_samples": res.n_samples,
-            "n_planned": res.n_planned,
-            "Ts": res.Ts,
-            "kernel_s": res.kernel_s,
-            "session": self.session,
-            "traceback": res.traceback,
-            "traces": None,
-        }
-        if res.trace is not None:
-            info["traces"] = res.trace.describe()
-            self.traces(gid, res.trace)
-        self.attr(gid, "status", res.status)
-        self.attr(gid, "verdict", result_verdict(res))
-        self.attr(gid, "message", res.message)
-        self.attr(gid, "case", item.case_json)
-        self.attr(gid, "metrics", res.metrics)
-        self.attr(gid, "info", json.dumps(info))
-
-    def traces(self, gid: Any, t: PackedTrace) -> None:
-        key = (len(t.channels), t.chunk_len, t.codec)
-        if key not in self.dcpls:
+    def _set(self, t: PackedTrace) -> tuple[str, _TraceSet]:
+        key = (tuple(t.channels), t.dtype, t.codec, t.chunk_len)
+        if key not in self.sets:
+            group = self.f[TRACES]
+            name = f"{len(t.channels)}x{t.chunk_len}-{t.dtype}-{t.codec}"
+            name = next(n for n in (name, *(f"{name}-{j}" for j in range(1, 99)))
+                        if n not in group)  # fmt: skip
             dcpl = h5p.create(h5p.DATASET_CREATE)
-            dcpl.set_chunk(key[:2])
+            dcpl.set_chunk((len(t.channels), t.chunk_len))
             if t.codec == "lz4":  # Blosc's own shuffle and LZ4 (hdf5plugin's cd_values)
                 load_filters()
                 opts = (0, 0, 0, 0, BLOSC_LEVEL, 1, 1)  # typesize, chunk bytes: set_local
@@ -270,13 +350,48 @@ class _RunWriter:
                 dcpl.set_shuffle()
                 dcpl.set_deflate(DEFLATE_LEVEL)
             dcpl.set_obj_track_times(False)
-            self.dcpls[key] = dcpl
-        ftype = h5t.IEEE_F32LE if t.dtype == "float32" else h5t.IEEE_F64LE
-        space = self._space((len(t.channels), t.n_stored))
-        did = h5d.create(gid, b"traces", ftype, space, dcpl=self.dcpls[key])
-        for j, chunk in enumerate(t.chunks):
-            did.write_direct_chunk((0, j * t.chunk_len), chunk)
-        self.attr(did, "channels", json.dumps(list(t.channels)))
+            ftype = h5t.IEEE_F32LE if t.dtype == "float32" else h5t.IEEE_F64LE
+            space = h5s.create_simple((len(t.channels), 0), (len(t.channels), h5s.UNLIMITED))
+            did = h5d.create(group.id, name.encode(), ftype, space, dcpl=dcpl)
+            ds = h5py.Dataset(did)
+            ds.attrs["channels"] = json.dumps(list(t.channels))
+            ds.attrs["codec"] = t.codec
+            self.sets[key] = (name, _TraceSet(ds))
+        return self.sets[key]
+
+    def add(self, res: RunResult, case_json: str, session: int) -> None:
+        """One run: its traces written, its text buffered, its row kept (a stored run of
+        the same id is replaced: its old chunks and text stay, unreferenced)."""
+        name, start, n_stored, step = b"", 0, 0, 1
+        if res.trace is not None:
+            t = res.trace
+            label, traces = self._set(t)
+            name, start, n_stored, step = label.encode(), traces.add(t), t.n_stored, t.step
+        case_at, case_len = self._put_text(case_json)
+        tb_at, tb_len = self._put_text(res.traceback)
+        self.rows[res.run_id] = (res.run_id.encode(), res.n_samples, res.n_planned, res.Ts,
+                                 res.kernel_s, session, name, start, n_stored, step, case_at,
+                                 case_len, tb_at, tb_len)  # fmt: skip
+
+    def drop(self, run_id: str) -> None:
+        self.rows.pop(run_id, None)
+
+    def finish(self, order: list[str]) -> None:
+        """Text appended, trace datasets cut to their used length, /run_info written in
+        ``order`` (that of /metrics)."""
+        self._flush()
+        for _, traces in self.sets.values():
+            traces.finish()
+        rows = [self.rows[rid] for rid in order]
+        fields = []
+        for j, (key, kind) in enumerate(runs_io.RUN_INFO_FIELDS):
+            if kind == "S":
+                kind = f"S{max([1, *(len(r[j]) for r in rows)])}"
+            fields.append((key, kind))
+        table = np.array(rows, dtype=np.dtype(fields)) if rows else np.empty(0, fields)
+        if RUN_INFO in self.f:
+            del self.f[RUN_INFO]
+        self.f.create_dataset(RUN_INFO, data=table, track_times=False)
 
 
 def _table(f: h5py.File, name: str, columns: dict[str, tuple[str, Any]]) -> None:

@@ -73,7 +73,7 @@ def run_case(run_id: str, case: Case, traces: TraceOptions) -> RunResult:
         traj, metrics = evaluate(case)
         verdict = run_verdict(traj, case)
         t1 = time.perf_counter()
-        packed = store.pack_trace(traj.data, traces)
+        packed = store.pack_trace(traj.data, traces, traj.n_planned)
     except Exception as exc:  # a case that raises is a result: recorded, the others go on
         nan = (math.nan,) * len(ALL_METRIC_KEYS)
         return RunResult(
