@@ -717,3 +717,51 @@ def test_show_on_a_file_that_exists_only_as_a_journal(tmp_path):
     assert "`ehbench run` again commits them" in res.stdout
     res = CliRunner().invoke(app, ["show", str(tmp_path / "none.h5")])  # control: no journal
     assert res.exit_code == 2 and "no such results file" in res.stderr
+
+
+@pytest.mark.parametrize("codec", ["lz4", "zlib"])
+def test_runs_share_a_dataset_from_chunk_boundaries_and_a_short_run_pads_its_last_chunk(
+    tmp_path, codec
+):
+    """Format 2: runs of one trace layout go into one dataset, each from a chunk boundary;
+    a run that stopped early (120 of 301 planned samples) has the planned chunk length and a
+    last chunk padded with zeros, which its slice does not include and the next run does not
+    overlap; several chunks per run (20000 samples) too."""
+    from ehbench.store import Listing, RunResult, pack_trace
+
+    rng = np.random.default_rng(7)
+    opts = TraceOptions(codec=codec)
+    lengths = {"a" * 16: (301, 301), "b" * 16: (120, 301), "c" * 16: (301, 301),
+               "d" * 16: (20000, 20000)}  # fmt: skip
+    data = {rid: rng.standard_normal((n, len(CHANNELS))) for rid, (n, _) in lengths.items()}
+    results = [
+        RunResult(rid, "ok" if n == p else "unstable: x", "", (1.0,) * len(ALL_METRIC_KEYS),
+                  n, p, 1e-3, 0.1, trace=pack_trace(data[rid], opts, p))
+        for rid, (n, p) in lengths.items()
+    ]  # fmt: skip
+    assert results[1].trace.chunk_len == results[0].trace.chunk_len == 301
+    assert pack_trace(data["b" * 16], opts).chunk_len == 120  # without n_planned: its own
+    out = tmp_path / "r.h5"
+    items = [Listing("g", j, f"g: {j}", r.run_id, "nlc", {}, {}, "{}") for j, r in
+             enumerate(results)]  # fmt: skip
+    journal = Journal.create(out, {})
+    for r in results:
+        journal.append(r)
+    commit(out, items, journal, frozenset(), {"spec_name": "x"}, [{}])
+    journal.remove()
+    core = [CHANNELS.index(c) for c in CORE_CHANNELS]
+    for rid, (n, _) in lengths.items():
+        got = read_trajectory(out, rid)
+        assert all(np.array_equal(got[c], data[rid][:, k]) for c, k in zip(CORE_CHANNELS, core))
+        assert got["t"].shape == (n,)
+    if codec == "lz4":
+        import hdf5plugin  # noqa: F401
+    with h5py.File(out, "r") as f:
+        rows = {r["run_id"].decode(): r for r in f["run_info"][()]}
+        assert sorted(f["traces"]) == ["7x301-float64-" + codec, "7x8192-float64-" + codec]
+        assert [int(rows[c * 16]["start"]) for c in "abc"] == [0, 301, 602]
+        d = f["traces"]["7x301-float64-" + codec]
+        assert d.shape == (7, 903) and d.id.get_num_chunks() == 3
+        assert not d[:, 301 + 120 : 602].any()  # the padding: zeros
+        big = f["traces"]["7x8192-float64-" + codec]
+        assert big.shape == (7, 3 * 8192) and int(rows["d" * 16]["n_stored"]) == 20000

@@ -15,7 +15,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+import h5py
 import numpy as np
+import pytest
 
 from ehbench import store
 
@@ -173,3 +175,130 @@ def test_importing_the_package_and_reading_never_loads_numba():
         capture_output=True, text=True, check=True, cwd=ROOT, env=env,
     )  # fmt: skip
     assert out.stdout.strip() == ""
+
+
+# --- format 1 as written just before format 2 (tests/data/make_store_v1.py) ---------------
+
+V1_FILES = ("store-v1-lz4.h5", "store-v1-zlib.h5")
+V1_EXPECTED = json.loads((DATA / "store-v1.expected.json").read_text())
+SMOKE_SHORT = ["sim.duration=0.3"]  # the spec the fixtures were run from
+
+
+def _hex(v: float) -> str:
+    return struct.pack("<d", v).hex()
+
+
+def _digest(a: np.ndarray) -> str:
+    import hashlib
+
+    return hashlib.sha256(np.ascontiguousarray(a).tobytes()).hexdigest() + f":{a.dtype}:{a.shape}"
+
+
+def _as_written(run: dict) -> dict:
+    return {**run, "metrics": {k: _hex(v) for k, v in run["metrics"].items()}}
+
+
+def _check_runs(path: Path, expected: dict, skip: frozenset[str] = frozenset()) -> None:
+    """Every run of ``expected`` (but ``skip``) reads back from ``path`` as format 1's code
+    read it: record (metrics bit for bit), case, and every trace channel's bytes."""
+    for rid, want in expected["runs"].items():
+        if rid in skip:
+            continue
+        assert _as_written(store.read_run(path, rid)) == want["run"], rid
+        assert store.read_case(path, rid) == want["case"], rid
+        if "traces" in want:
+            got = store.read_trajectory(path, rid)
+            assert {k: _digest(v) for k, v in got.items()} == want["traces"], rid
+        else:
+            with pytest.raises(store.ResultsError, match="stored without traces"):
+                store.read_trajectory(path, rid)
+
+
+@pytest.mark.parametrize("name", V1_FILES)
+def test_a_format_1_file_reads_as_format_1_code_read_it(name):
+    path, want = DATA / name, V1_EXPECTED[name]
+    with h5py.File(path, "r") as f:  # what the fixture is: groups per run
+        assert f.attrs["format_version"] == 1 and "runs" in f and "run_info" not in f
+    got = []
+    for r in store.read_table(path):
+        d = r.to_json()
+        d["metrics"] = {k: _hex(v) for k, v in r.metrics.items()}
+        got.append(d)
+    assert got == want["table"]
+    assert [r.run_id for r in store.stale_runs(path)] == want["stale"]
+    info = store.inspect_output(path)
+    assert info is not None
+    got_info = {k: ([list(x) for x in info[k]] if k == "index" else info[k]) for k in info}
+    assert {k: got_info[k] for k in want["inspect"]} == want["inspect"]
+    _check_runs(path, want)
+    assert any(w["run"]["status"] == "error" for w in want["runs"].values()) == (
+        "lz4" in name
+    )  # the lz4 fixture holds an error run and a stale one
+
+
+def _listings_of(path: Path) -> list[store.Listing]:
+    """The listings of a stored file's /index, with each run's stored case."""
+    with h5py.File(path, "r") as f:
+        rows = f["index"][()]
+    return [
+        store.Listing(r["study"].decode(), int(r["position"]), r["label"].decode(),
+                      r["run_id"].decode(), r["controller"].decode(), json.loads(r["params"]),
+                      json.loads(r["given"]),
+                      json.dumps(store.read_case(path, r["run_id"].decode())))
+        for r in rows
+    ]  # fmt: skip
+
+
+@pytest.mark.parametrize("name", V1_FILES)
+def test_a_format_1_file_kept_is_migrated_to_format_2_at_its_next_commit(tmp_path, name):
+    """A commit that keeps the runs of a format-1 file writes format 2: no group per run,
+    every run (the stale one too) read back as before, its session kept."""
+    out = tmp_path / name
+    shutil.copyfile(DATA / name, out)
+    want = V1_EXPECTED[name]
+    keep = frozenset(want["runs"])
+    prov = store.provenance(out)
+    with h5py.File(out, "r") as f:
+        root = dict(f.attrs)  # as stored: JSON text
+    n = store.commit(out, _listings_of(out), None, keep, root, prov["sessions"])
+    assert n == len(want["table"])
+    with h5py.File(out, "r") as f:
+        assert f.attrs["format_version"] == 2 and "runs" not in f
+        assert sorted(f["run_info"]["run_id"].astype(str)) == sorted(want["runs"])
+    _check_runs(out, want)
+    assert [r.run_id for r in store.stale_runs(out)] == want["stale"]
+    before = out.read_bytes()
+    store.commit(out, _listings_of(out), None, keep, root, prov["sessions"])  # v2 to v2
+    _check_runs(out, want)
+    assert abs(len(out.read_bytes()) - len(before)) < 8192  # no growth from a plain recommit
+
+
+def test_resuming_a_format_1_file_retries_its_error_run_and_keeps_the_rest(tmp_path):
+    """``ehbench run`` over the lz4 fixture: the error run is retried (now it runs), the
+    other runs are skipped and read back bit for bit from the migrated file."""
+    from ehbench.study.runner import RunOptions, run_study
+    from ehbench.study.spec import load_spec
+
+    name = "store-v1-lz4.h5"
+    out = tmp_path / name
+    shutil.copyfile(DATA / name, out)
+    want = V1_EXPECTED[name]
+    (bad,) = [rid for rid, w in want["runs"].items() if w["run"]["status"] == "error"]
+    spec = load_spec(ROOT / "experiments" / "smoke.yaml", SMOKE_SHORT)
+    s = run_study(spec, out, RunOptions(n_jobs=1))
+    assert (s.n_run, s.n_skipped) == (1, 4)
+    assert store.provenance(out)["format_version"] == 2
+    _check_runs(out, want, skip=frozenset({bad}))
+    assert store.read_run(out, bad)["status"] == "ok" and store.read_trajectory(out, bad)
+    assert store.stale_runs(out) == []  # the full spec lists the stale run again
+
+
+def test_a_format_1_file_salvages_into_format_2(tmp_path):
+    name = "store-v1-lz4.h5"
+    report = store.salvage(DATA / name, tmp_path / "s.h5")
+    want = V1_EXPECTED[name]
+    assert sorted(report.recovered) == sorted(want["runs"]) and report.lost == ()
+    out = tmp_path / "s.h5"
+    assert store.provenance(out)["format_version"] == 2
+    salvaged = {rid: {**w, "run": {**w["run"], "session": 2}} for rid, w in want["runs"].items()}
+    _check_runs(out, {"runs": salvaged})
