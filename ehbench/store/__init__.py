@@ -4,7 +4,8 @@ Modules, one job each: :mod:`~ehbench.store.layout` (format, names, paths, error
 :mod:`~ehbench.store.records` (the plain values stored and read), :mod:`~ehbench.store.pack`
 (trace compression in the worker), :mod:`~ehbench.store.journal`, :mod:`~ehbench.store.lock`,
 :mod:`~ehbench.store.atomic` (the one "edit a copy, fsync, rename" rule),
-:mod:`~ehbench.store.write` (:class:`Writer`, :func:`commit`), :mod:`~ehbench.store.read`,
+:mod:`~ehbench.store.write` (:class:`Writer`, :func:`commit`), :mod:`~ehbench.store.runs`
+(one stored run in either format), :mod:`~ehbench.store.read`,
 :mod:`~ehbench.store.tables` (metrics as JSON, CSV, Markdown),
 :mod:`~ehbench.store.analysis_io` (the ``/analysis`` groups), :mod:`~ehbench.store.onset_io`
 (the ``/onset`` group), :mod:`~ehbench.store.checksum` (damage found before HDF5 reads) and
