@@ -752,7 +752,10 @@ def test_runs_share_a_dataset_from_chunk_boundaries_and_a_short_run_pads_its_las
     core = [CHANNELS.index(c) for c in CORE_CHANNELS]
     for rid, (n, _) in lengths.items():
         got = read_trajectory(out, rid)
-        assert all(np.array_equal(got[c], data[rid][:, k]) for c, k in zip(CORE_CHANNELS, core))
+        assert all(
+            np.array_equal(got[c], data[rid][:, k])
+            for c, k in zip(CORE_CHANNELS, core, strict=True)
+        )
         assert got["t"].shape == (n,)
     if codec == "lz4":
         import hdf5plugin  # noqa: F401

@@ -1,15 +1,16 @@
 """Writes the format-1 fixtures ``store-v1-lz4.h5`` and ``store-v1-zlib.h5`` (and what the code
 that wrote them read back from them, ``store-v1.expected.json``).
 
-Run with the code of format 1 (the store before issue 17, commit 84b410c), from the repository
-root: ``python tests/data/make_store_v1.py``. Today's code writes format 2, so running it again
-now would not make format-1 files; the files are kept as written then. ``tests/test_store_compat.py``
-reads them with today's code and checks every metric, case, run record and trace against the
-JSON, bit for bit.
+Run with the code of format 1 (the store before issue 17, commit 84b410c), from the
+repository root: ``python tests/data/make_store_v1.py``. Today's code writes format 2, so
+running it again now would not make format-1 files; the files are kept as written then.
+``tests/test_store_compat.py`` reads them with today's code and checks every metric, case,
+run record and trace against the JSON, bit for bit.
 
 The lz4 file: the smoke study shortened to 0.3 s (5 runs), one of them an error run (a
-monkeypatched evaluate raises, also when it is retried), then the spec without its last beta_e case run over it, so
-that that run is stale. The zlib file: the same study, ``--codec zlib --traces decimated``.
+monkeypatched evaluate raises, also when it is retried), then the spec without its last
+beta_e case run over it, so that that run is stale. The zlib file: the same study,
+``--codec zlib --traces decimated``.
 """
 
 from __future__ import annotations
