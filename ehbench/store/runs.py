@@ -5,15 +5,16 @@ format 2 in rows of ``/metrics`` and ``/run_info``, a slice of a shared dataset 
 ``/traces`` and two slices of ``/text`` (``ehbench.store.layout``). The readers
 (:mod:`~ehbench.store.read`), the salvage and the writer's migration of a format-1 file go
 through these functions, so that the two layouts are known here and in ``write.py`` only.
-The tables of an open format-2 file are read once per file object (cached by it), so that
-reading every run of a file one by one costs one table read, not one per run.
+The tables of a format-2 file are read once per version of the file (cached by path, size,
+mtime and inode), so that reading every run of a file one by one costs one table read, not
+one per run.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import weakref
+import os
 from typing import Any
 
 import h5py
@@ -49,9 +50,10 @@ RUN_INFO_FIELDS = (
     ("traceback_len", "<i8"),
 )
 
-_tables: weakref.WeakKeyDictionary[h5py.File, tuple[dict[str, Any], dict[str, Any]]] = (
-    weakref.WeakKeyDictionary()
-)
+#: the tables of recently read files: (path, size, mtime, inode, table) -> run_id -> row. A
+#: committed file is replaced, never modified (a new inode), so the key names one version.
+_tables: dict[tuple[Any, ...], dict[str, Any]] = {}
+_KEEP = 8  # tables cached at most
 
 
 def version(f: h5py.File) -> int:
@@ -59,15 +61,24 @@ def version(f: h5py.File) -> int:
     return int(f.attrs.get("format_version", 1))
 
 
-def _v2_tables(f: h5py.File) -> tuple[dict[str, Any], dict[str, Any]]:
-    """(run_id -> /run_info row, run_id -> /metrics row) of a format-2 file, cached."""
-    got = _tables.get(f)
-    if got is None:
-        info = f[RUN_INFO][()] if RUN_INFO in f else []
-        metrics = f["metrics"][()] if "metrics" in f else []
-        got = ({as_str(r["run_id"]): r for r in info}, {as_str(r["run_id"]): r for r in metrics})
-        if f.mode == "r":  # a file being written changes; a read-only one does not
-            _tables[f] = got
+def _rows(f: h5py.File, name: str) -> dict[str, Any]:
+    """run_id -> row of the table ``name`` (/run_info or /metrics) of a format-2 file,
+    cached for a file opened read-only (by path, size, mtime and inode)."""
+    key: tuple[Any, ...] | None = None
+    if f.mode == "r":
+        try:
+            st = os.stat(f.filename)
+            key = (os.path.realpath(f.filename), st.st_size, st.st_mtime_ns, st.st_ino, name)
+        except (OSError, TypeError):  # not a file on disk: not cached
+            key = None
+        got = _tables.get(key) if key is not None else None
+        if got is not None:
+            return got
+    got = {as_str(r["run_id"]): r for r in (f[name][()] if name in f else [])}
+    if key is not None:
+        while len(_tables) >= _KEEP:
+            _tables.pop(next(iter(_tables)))
+        _tables[key] = got
     return got
 
 
@@ -75,7 +86,7 @@ def stored_ids(f: h5py.File) -> list[str]:
     """The run ids stored in the file (stale ones too), in storage order."""
     if version(f) < 2:
         return list(f[RUNS_V1]) if RUNS_V1 in f else []
-    return list(_v2_tables(f)[0])
+    return list(_rows(f, RUN_INFO))
 
 
 def _need(f: h5py.File, run_id: str) -> Any:
@@ -84,7 +95,7 @@ def _need(f: h5py.File, run_id: str) -> Any:
         if RUNS_V1 not in f or run_id not in f[RUNS_V1]:
             raise ResultsError(f"run {run_id}: not in {f.filename}")
         return f[RUNS_V1][run_id]
-    row = _v2_tables(f)[0].get(run_id)
+    row = _rows(f, RUN_INFO).get(run_id)
     if row is None:
         raise ResultsError(f"run {run_id}: not in {f.filename}")
     return row
@@ -125,7 +136,7 @@ def run_record(f: h5py.File, run_id: str, keys: list[str]) -> dict[str, Any]:
             "metrics": dict(zip(keys, map(float, got.attrs["metrics"]), strict=True)),
             **json.loads(got.attrs["info"]),
         }
-    m = _v2_tables(f)[1][run_id]
+    m = _rows(f, "metrics")[run_id]
     status = as_str(m["status"])
     return {
         "run_id": run_id,
