@@ -768,3 +768,43 @@ def test_runs_share_a_dataset_from_chunk_boundaries_and_a_short_run_pads_its_las
         assert not d[:, 301 + 120 : 602].any()  # the padding: zeros
         big = f["traces"]["7x8192-float64-" + codec]
         assert big.shape == (7, 3 * 8192) and int(rows["d" * 16]["n_stored"]) == 20000
+
+
+def test_space_of_replaced_runs_is_reclaimed_once_it_exceeds_the_runs_own(
+    tmp_path, smoke, monkeypatch
+):
+    """Replacing runs leaves their old chunks and text unreferenced; a commit that finds more
+    unreferenced bytes than referenced ones (and more than REWRITE_WASTE) rewrites the file
+    with the kept runs only. Negative control: with the default threshold (16 MiB) these
+    small files only grow."""
+    from ehbench.store import write
+
+    spec, cases = smoke
+    cases = cases[:3]
+    results = {c.run_id: run_case(c.run_id, c.case, TraceOptions()) for c in cases}
+    items = [_listing(c) for c in cases]
+    keep = frozenset(results)
+
+    def replace_all(out):
+        journal = Journal.create(out, {})
+        for r in results.values():
+            journal.append(r)
+        commit(out, items, journal, keep, _root(spec), [{}])
+        journal.remove()
+        return out.stat().st_size
+
+    sizes, default = {}, write.REWRITE_WASTE
+    for threshold in (default, 0):
+        monkeypatch.setattr(write, "REWRITE_WASTE", threshold)
+        out, _ = _write(tmp_path, spec, cases, results=results, name=f"r{threshold}.h5")
+        sizes[threshold] = [out.stat().st_size] + [replace_all(out) for _ in range(6)]
+        for c in cases:
+            traj = simulate(c.case)
+            got = read_trajectory(out, c.run_id)
+            assert all(np.array_equal(got[k], traj[k]) for k in CORE_CHANNELS)
+        assert [r.run_id for r in read_table(out)] == [c.run_id for c in cases]
+    grown, kept = sizes[default], sizes[0]
+    step = grown[1] - grown[0]  # the runs' traces and text, written again
+    assert all(b - a > 0.9 * step for a, b in zip(grown, grown[1:], strict=False))
+    assert kept[:3] == grown[:3]  # waste up to the runs' own size: copied as it is
+    assert kept[3] < kept[2] and max(kept) == kept[2] and kept[-1] < grown[-1] / 2

@@ -189,13 +189,19 @@ def trace_data(f: h5py.File, run_id: str) -> tuple[dict[str, Any], int, float, n
     return desc, n_samples, Ts, data
 
 
-def packed_trace(f: h5py.File, run_id: str) -> PackedTrace | None:
+def packed_trace(f: h5py.File, run_id: str, check: bool = True) -> PackedTrace | None:
     """The run's traces as their stored compressed chunks (None without traces), after a
-    full decompressing read (a damaged chunk raises here)."""
-    desc, _, _, _ = trace_data(f, run_id) if _has_traces(f, run_id) else (None, 0, 0.0, None)
-    if desc is None:
+    full decompressing read if ``check`` (a damaged chunk raises here)."""
+    if not _has_traces(f, run_id):
         return None
     got = _need(f, run_id)
+    if check:
+        desc = trace_data(f, run_id)[0]
+    elif version(f) < 2:
+        desc = json.loads(got.attrs["info"])["traces"]
+    else:
+        desc = _describe(f, got)
+    assert desc is not None
     if version(f) < 2:
         d, start = got["traces"], 0
     else:
@@ -213,13 +219,16 @@ def _has_traces(f: h5py.File, run_id: str) -> bool:
     return bool(as_str(got["traces"]))
 
 
-def stored_result(f: h5py.File, run_id: str, keys: list[str]) -> tuple[RunResult, str, int]:
+def stored_result(
+    f: h5py.File, run_id: str, keys: list[str], check: bool = True
+) -> tuple[RunResult, str, int]:
     """(the run as a worker would return it, its case JSON, its session) with every part
-    read, its traces decompressed (raises if any part fails: the salvage's test of a run)."""
+    read, its traces decompressed if ``check`` (raises if any part fails: the salvage's test
+    of a run)."""
     rec = run_record(f, run_id, keys)
     metrics = tuple(rec["metrics"].get(k, math.nan) for k in ALL_METRIC_KEYS)
     res = RunResult(run_id, rec["status"], rec["message"], metrics, int(rec["n_samples"]),
                     int(rec["n_planned"]), float(rec["Ts"]), float(rec.get("kernel_s", 0.0)),
-                    trace=packed_trace(f, run_id), traceback=str(rec.get("traceback", "")),
+                    trace=packed_trace(f, run_id, check), traceback=str(rec.get("traceback", "")),
                     verdict=rec["verdict"])  # fmt: skip
     return res, case_json(f, run_id), int(rec.get("session", 0))

@@ -81,10 +81,11 @@ class Writer:
     def _open(self) -> h5py.File:
         if self.keep and self.out.exists():
             verify(self.out)  # damage is not copied and blessed with a new checksum
-            with h5py.File(self.out, "r") as old:
+            with h5py.File(self.out, "r") as old:  # format 1 is migrated, waste reclaimed
                 v1 = runs_io.version(old) < 2
-            if v1:
-                f, self._runs = _migrate(self.out, self.tmp, self.keep, self.session)
+                waste, used = (0.0, 0.0) if v1 else _waste(old, self.keep)
+            if v1 or waste > max(used, REWRITE_WASTE):
+                f, self._runs = _rewrite(self.out, self.tmp, self.keep, self.session)
             else:
                 shutil.copyfile(self.out, self.tmp)
                 f = h5py.File(self.tmp, "r+", libver=LIBVER)
@@ -151,27 +152,54 @@ def _new_file(path: Path) -> h5py.File:
     return h5py.File(path, "w", libver=LIBVER, fs_strategy="fsm", fs_persist=True)
 
 
-#: what a migration copies as it is (the tables are read by the writer, then rewritten)
-_V1_SKIP = (RUNS_V1,)
+#: A format-2 file whose unreferenced trace chunks and text (of replaced or dropped runs)
+#: exceed both this many bytes and its referenced ones is rewritten at the next commit that
+#: keeps runs, not copied (format 1 always is: migrated).
+REWRITE_WASTE = 1 << 24
+
+#: what a rewrite does not copy as it is, by format (the runs, moved run by run)
+_RUN_OBJECTS = {1: (RUNS_V1,), 2: (RUN_INFO, TRACES, TEXT)}
 
 
-def _migrate(out: Path, tmp: Path, keep: set[str], session: int) -> tuple[h5py.File, _Runs]:
-    """A format-1 file as a new format-2 file in ``tmp``: every object but ``/runs`` copied,
-    the kept runs' records, cases and compressed trace chunks moved into the tables, the
-    trace datasets and ``/text`` (each run keeps its session)."""
+def _waste(f: h5py.File, keep: set[str]) -> tuple[float, float]:
+    """(unreferenced, referenced) bytes of the trace datasets and /text of a format-2 file:
+    those of the replaced and dropped runs, and those of the runs in ``keep``; a trace
+    column's stored size is estimated as its dataset's mean."""
+    if RUN_INFO not in f:
+        return 0.0, 0.0
+    rows = f[RUN_INFO][()]
+    rows = rows[np.isin(rows["run_id"].astype(str), list(keep))]
+    used = float(rows["case_len"].sum() + rows["traceback_len"].sum())
+    total = float(f[TEXT].id.get_storage_size() if TEXT in f else 0)
+    for name, ds in f[TRACES].items() if TRACES in f else ():
+        size, n = float(ds.id.get_storage_size()), int(ds.chunks[1])
+        mine = rows[rows["traces"] == name.encode()]["n_stored"]
+        columns = int((-(-mine // n) * n).sum())  # with each run's padding
+        total += size
+        used += size * columns / max(1, ds.shape[1])
+    return total - used, used
+
+
+def _rewrite(out: Path, tmp: Path, keep: set[str], session: int) -> tuple[h5py.File, _Runs]:
+    """The file ``out`` rewritten as a new format-2 file in ``tmp``, with only its kept runs:
+    every object but the runs' own copied, each kept run's record, case and compressed trace
+    chunks (as they are, no recompression) moved into the tables, the trace datasets and
+    ``/text`` (each run keeps its session). It migrates a format-1 file and reclaims the
+    space of the replaced and dropped runs of a format-2 one."""
     f = _new_file(tmp)
     try:
         with h5py.File(out, "r") as src:
             for key, value in src.attrs.items():
                 f.attrs[key] = value
+            skip = _RUN_OBJECTS[min(2, runs_io.version(src))]
             for name in src:
-                if name not in _V1_SKIP:
+                if name not in skip:
                     src.copy(src[name], f, name=name)
             keys = json.loads(src.attrs["metric_keys"])
             runs = _Runs(f, session)
             for rid in runs_io.stored_ids(src):
                 if rid in keep:
-                    res, case, old_session = runs_io.stored_result(src, rid, keys)
+                    res, case, old_session = runs_io.stored_result(src, rid, keys, check=False)
                     runs.add(res, case, old_session)
     except BaseException:
         f.close()
