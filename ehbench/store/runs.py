@@ -5,9 +5,9 @@ format 2 in rows of ``/metrics`` and ``/run_info``, a slice of a shared dataset 
 ``/traces`` and two slices of ``/text`` (``ehbench.store.layout``). The readers
 (:mod:`~ehbench.store.read`), the salvage and the writer's migration of a format-1 file go
 through these functions, so that the two layouts are known here and in ``write.py`` only.
-The tables of a format-2 file are read once per version of the file (cached by path, size,
-mtime and inode), so that reading every run of a file one by one costs one table read, not
-one per run.
+The tables of a format-2 file are read once per version of a file opened read-only
+(remembered by path, inode, size and mtime), so that reading every run of a file one by one
+costs one table read, not one per run.
 """
 
 from __future__ import annotations
@@ -50,36 +50,58 @@ RUN_INFO_FIELDS = (
     ("traceback_len", "<i8"),
 )
 
-#: the tables of recently read files: (path, size, mtime, inode, table) -> run_id -> row. A
-#: committed file is replaced, never modified (a new inode), so the key names one version.
-_tables: dict[tuple[Any, ...], dict[str, Any]] = {}
-_KEEP = 8  # tables cached at most
+#: What was read of recently read files, by (path, device, inode, size, mtime): a committed
+#: file is replaced, never modified (a new inode), so the key names one version of it.
+_views: dict[tuple[Any, ...], dict[str, Any]] = {}
+_KEEP = 8  # files remembered at most
 
 
-def version(f: h5py.File) -> int:
-    """The file's format version (1: groups per run; 2: tables)."""
-    return int(f.attrs.get("format_version", 1))
-
-
-def _rows(f: h5py.File, name: str) -> dict[str, Any]:
-    """run_id -> row of the table ``name`` (/run_info or /metrics) of a format-2 file,
-    cached for a file opened read-only (by path, size, mtime and inode)."""
+def _view(f: h5py.File) -> dict[str, Any]:
+    """The memo of a file opened read-only (a fresh one for a file open for writing)."""
     key: tuple[Any, ...] | None = None
     if f.mode == "r":
         try:
             st = os.stat(f.filename)
-            key = (os.path.realpath(f.filename), st.st_size, st.st_mtime_ns, st.st_ino, name)
-        except (OSError, TypeError):  # not a file on disk: not cached
+            key = (f.filename, st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+        except (OSError, TypeError):  # not a file on disk: not remembered
             key = None
-        got = _tables.get(key) if key is not None else None
-        if got is not None:
-            return got
-    got = {as_str(r["run_id"]): r for r in (f[name][()] if name in f else [])}
-    if key is not None:
-        while len(_tables) >= _KEEP:
-            _tables.pop(next(iter(_tables)))
-        _tables[key] = got
+    got = _views.get(key) if key is not None else None
+    if got is None:
+        got = {}
+        if key is not None:
+            while len(_views) >= _KEEP:
+                _views.pop(next(iter(_views)))
+            _views[key] = got
     return got
+
+
+def version(f: h5py.File) -> int:
+    """The file's layout: 1 (a group per run, ``/runs``) or 2 (tables, ``/run_info``), told
+    by its objects rather than by its ``format_version`` attribute (which says the same in
+    every file ehbench wrote, and which a damaged file may not have)."""
+    memo = _view(f)
+    if "version" not in memo:
+        memo["version"] = 1 if RUNS_V1 in f and RUN_INFO not in f else 2
+    return memo["version"]
+
+
+def _rows(f: h5py.File, name: str) -> dict[str, Any]:
+    """run_id -> row of the table ``name`` (/run_info or /metrics) of a format-2 file,
+    read once per version of a file opened read-only."""
+    memo = _view(f)
+    if name not in memo:
+        memo[name] = {as_str(r["run_id"]): r for r in (f[name][()] if name in f else [])}
+    return memo[name]
+
+
+def _layout(f: h5py.File, name: str) -> tuple[list[str], str, str, int]:
+    """(channels, dtype, codec, chunk length) of the trace dataset ``name``."""
+    memo = _view(f).setdefault("layouts", {})
+    if name not in memo:
+        ds = f[TRACES][name]
+        memo[name] = (json.loads(ds.attrs["channels"]), ds.dtype.name,
+                      as_str(ds.attrs["codec"]), int(ds.chunks[1]))  # fmt: skip
+    return memo[name]
 
 
 def stored_ids(f: h5py.File) -> list[str]:
@@ -110,13 +132,13 @@ def _describe(f: h5py.File, row: Any) -> dict[str, Any] | None:
     name = as_str(row["traces"])
     if not name:
         return None
-    ds = f[TRACES][name]
+    channels, dtype, codec, _ = _layout(f, name)
     return {
-        "channels": json.loads(ds.attrs["channels"]),
-        "dtype": ds.dtype.name,
+        "channels": list(channels),
+        "dtype": dtype,
         "step": int(row["step"]),
         "n_stored": int(row["n_stored"]),
-        "codec": as_str(ds.attrs["codec"]),
+        "codec": codec,
     }
 
 
