@@ -112,13 +112,21 @@ def lugre_rate(v: float, zf: float, p: np.ndarray) -> float:
 
 
 @njit(cache=True, inline="always")
+def friction_and_rate(v: float, zf: float, p: np.ndarray) -> tuple[float, float]:
+    """(seal friction [N], bristle rate dz_f/dt [m/s]) at velocity v [m/s] and deflection
+    z_f [m]: the bristle rate is computed once for both (it is 0 for the tanh model)."""
+    if p[P_FMODEL] > 0.5:
+        rate = lugre_rate(v, zf, p)
+        return p[P_SIG0] * zf + p[P_SIG1] * rate + p[P_CVISC] * v, rate
+    return p[P_CVISC] * v + stribeck_level(v, p) * math.tanh(v / p[P_VEPS]), 0.0
+
+
+@njit(cache=True, inline="always")
 def friction_force(v: float, zf: float, p: np.ndarray) -> float:
     """Seal friction [N] opposing the velocity v [m/s]. LuGre (P_FMODEL = 1):
     sigma0 z_f + sigma1 dz_f/dt + sigma2 v with sigma2 = c_v; tanh (0): viscous + smoothed
     Coulomb/Stribeck level, c_v v + g(v) tanh(v / v_eps)."""
-    if p[P_FMODEL] > 0.5:
-        return p[P_SIG0] * zf + p[P_SIG1] * lugre_rate(v, zf, p) + p[P_CVISC] * v
-    return p[P_CVISC] * v + stribeck_level(v, p) * math.tanh(v / p[P_VEPS])
+    return friction_and_rate(v, zf, p)[0]
 
 
 @njit(cache=True, inline="always")
@@ -175,14 +183,14 @@ def rhs(x: np.ndarray, i_in: float, p: np.ndarray, dx: np.ndarray) -> None:
     dx[X_QT] = qnt
     z = x[X_Z]
     zf = x[X_ZF]
-    f_fr = friction_force(vp, zf, p)
+    f_fr, zf_rate = friction_and_rate(vp, zf, p)
     f_net = p[P_AB] * pb - p[P_AT] * pt - specimen_force(xp, vp, z, p) - f_fr
     dx[X_XP] = vp  # Eq (8)
     dx[X_VP] = f_net / p[P_M] - p[P_G]  # Eq (9)
     # Dahl: dz/dx = (1 - z sgn v)/x_hyst; the exact |v| keeps |z| <= 1 (a tanh(v/v_eps)
     # sign would let z settle at 1/tanh(v/v_eps) > 1 in slow motion)
     dx[X_Z] = dahl_rate(vp, z, p)
-    dx[X_ZF] = lugre_rate(vp, zf, p) if p[P_FMODEL] > 0.5 else 0.0
+    dx[X_ZF] = zf_rate
     if lines:
         # the hose-end volume cannot be pulled below zero pressure: the oil cavitates there
         # (vapour pressure ~0) instead of going into tension
@@ -211,23 +219,16 @@ def bristle_rate_bound(x: np.ndarray, p: np.ndarray) -> float:
     return p[P_SIG0] * abs(x[X_VP]) / g if g > 0.0 else 0.0
 
 
-@njit(cache=True)
-def rk4_step(x: np.ndarray, i_in: float, p: np.ndarray, h: float, work: np.ndarray) -> None:
-    """One classical RK4 step of length h, in place."""
-    k1, k2, k3, k4, xt = work[0], work[1], work[2], work[3], work[4]
-    m = x.shape[0]
-    rhs(x, i_in, p, k1)
-    for j in range(m):
-        xt[j] = x[j] + 0.5 * h * k1[j]
-    rhs(xt, i_in, p, k2)
-    for j in range(m):
-        xt[j] = x[j] + 0.5 * h * k2[j]
-    rhs(xt, i_in, p, k3)
-    for j in range(m):
-        xt[j] = x[j] + h * k3[j]
-    rhs(xt, i_in, p, k4)
-    for j in range(m):
-        x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+@njit(cache=True, inline="always")
+def bristle_safe_speed(p: np.ndarray, h: float) -> float:
+    """A speed [m/s] at or below which no substep of length h is split: half of
+    min(F_c, F_s) / (h sigma0). g(v) >= min(F_c, F_s) in floating point too, so
+    h sigma0 |v| / g(v) <= 1/2 (to rounding) < BRISTLE_STEP_LIMIT there. -1 (the exact
+    check at every substep) when the bound is off, F_c or F_s is not > 0, or sigma0 is not."""
+    gmin = min(p[P_FC], p[P_FS])
+    if p[P_FMODEL] < 0.5 or not gmin > 0.0 or not p[P_SIG0] > 0.0:
+        return -1.0
+    return 0.5 * BRISTLE_STEP_LIMIT * gmin / (h * p[P_SIG0])
 
 
 @njit(cache=True)
@@ -239,18 +240,36 @@ def rk4_interval(
     The LuGre bristle is stiff in fast sliding (eigenvalue sigma0 |v| / g(v)): a step whose
     h times that bound exceeds BRISTLE_STEP_LIMIT is split into equal RK4 steps below it,
     so the explicit scheme stays stable and accurate; below the limit (every step of the
-    nominal runs) the n steps are plain RK4. ``work`` is caller-owned scratch of shape
-    (5, len(x)), so the hot loop allocates nothing.
+    nominal runs) the n steps are plain RK4. The bound is evaluated only above
+    :func:`bristle_safe_speed` (below it no step can split) and never for the tanh model.
+    ``work`` is caller-owned scratch of shape (5, len(x)), so the hot loop allocates
+    nothing; its rows are taken once per interval (a view per substep cost 25 % of the
+    kernel).
     """
     h = dt / n
+    k1, k2, k3, k4, xt = work[0], work[1], work[2], work[3], work[4]
+    m = x.shape[0]
+    lugre = p[P_FMODEL] > 0.5
+    v_safe = bristle_safe_speed(p, h)
     for _ in range(n):
-        split = int(math.ceil(h * bristle_rate_bound(x, p) / BRISTLE_STEP_LIMIT))
-        if split <= 1:
-            rk4_step(x, i_in, p, h, work)
-        else:
-            hs = h / split
-            for _ in range(split):
-                rk4_step(x, i_in, p, hs, work)
+        hs, steps = h, 1
+        if lugre and not abs(x[X_VP]) <= v_safe:
+            split = int(math.ceil(h * bristle_rate_bound(x, p) / BRISTLE_STEP_LIMIT))
+            if split > 1:
+                hs, steps = h / split, split
+        for _ in range(steps):  # RK4, written out here: an inlined helper taking the rows
+            rhs(x, i_in, p, k1)  # as arguments costs their reference counts per substep
+            for j in range(m):
+                xt[j] = x[j] + 0.5 * hs * k1[j]
+            rhs(xt, i_in, p, k2)
+            for j in range(m):
+                xt[j] = x[j] + 0.5 * hs * k2[j]
+            rhs(xt, i_in, p, k3)
+            for j in range(m):
+                xt[j] = x[j] + hs * k3[j]
+            rhs(xt, i_in, p, k4)
+            for j in range(m):
+                x[j] += hs / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
 
 def equilibrium_state(rig: RigParams, F0: float) -> np.ndarray:
