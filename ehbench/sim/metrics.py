@@ -129,10 +129,13 @@ def _crossing(t: np.ndarray, y: np.ndarray, level: float, start: int = 0) -> tup
     Returns (time [s], index of the first sample >= level); (NaN, -1) if y never gets there
     or is already there at the first sample (the crossing is then not in the data).
     """
-    hits = np.flatnonzero(y[start:] >= level)
-    if hits.size == 0 or hits[0] + start == 0:
+    above = y[start:] >= level
+    if not above.size:
         return NAN, -1
-    k = int(hits[0]) + start
+    first = int(np.argmax(above))  # the first True, or 0 if there is none
+    if not above[first] or first + start == 0:
+        return NAN, -1
+    k = first + start
     frac = (level - y[k - 1]) / (y[k] - y[k - 1])
     return float(t[k - 1] + frac * (t[k] - t[k - 1])), k
 
@@ -286,6 +289,7 @@ class _Window:
     x: np.ndarray
     t_stop: float
     complete: bool
+    ascending: bool = False  #: t in ascending order (the steady window is then a slice)
 
 
 def _valid(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -304,14 +308,35 @@ def window_bounds(event: StepEvent, t_end: float) -> tuple[float, float]:
     return start, stop
 
 
+def sample_period(t: np.ndarray) -> float:
+    """The median sample spacing of ``t`` [s] (0 for fewer than two samples)."""
+    return float(np.median(np.diff(t))) if t.size > 1 else 0.0
+
+
 def window_mask(t: np.ndarray, event: StepEvent, t_end: float) -> np.ndarray | None:
     """Samples of ``t`` inside the event's window (its ends widened by 1e-6 of a sample
     period), or None if fewer than two fall inside. Shared with ``ehbench.sim.verdict``."""
     start, stop = window_bounds(event, t_end)
-    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
-    eps = 1e-6 * dt
+    eps = 1e-6 * sample_period(t)
     inside = (t >= start - eps) & (t <= stop + eps)
     return inside if np.count_nonzero(inside) >= 2 else None
+
+
+def window_slice(t: np.ndarray, dt: float, event: StepEvent, t_end: float) -> slice | None:
+    """:func:`window_mask` as a slice, for times ``t`` in ascending order (a trajectory's)
+    with ``dt = sample_period(t)``: ``t[s]`` is ``t[window_mask(t, ...)]`` exactly (the
+    same comparisons, found by bisection). None if fewer than two samples fall inside."""
+    start, stop = window_bounds(event, t_end)
+    eps = 1e-6 * dt
+    lo = int(np.searchsorted(t, start - eps, side="left"))  # first t >= start - eps
+    hi = int(np.searchsorted(t, stop + eps, side="right"))  # first t > stop + eps
+    return slice(lo, hi) if hi - lo >= 2 else None
+
+
+def ascending_times(t: np.ndarray) -> bool:
+    """Whether ``t`` is finite and in ascending order (ties allowed): a trajectory's
+    times, whose windows are then slices (:func:`window_slice`)."""
+    return bool(np.all(np.isfinite(t))) and (t.size < 2 or not bool(np.any(t[1:] < t[:-1])))
 
 
 def _window(
@@ -319,17 +344,25 @@ def _window(
     arrays: tuple[np.ndarray, ...],
     event: StepEvent,
     t_end: float,
+    dt: float | None = None,
 ) -> _Window | None:
-    """The event's window, or None if fewer than two samples fall inside it."""
-    t, F, F_ref, i, x = _valid(t, *arrays)
-    inside = window_mask(t, event, t_end)
-    if inside is None:
+    """The event's window, or None if fewer than two samples fall inside it. ``t`` and
+    ``arrays`` already cut by :func:`_valid` when ``dt`` (their sample period) is given."""
+    if dt is None:
+        t, *rest = _valid(t, *arrays)
+        arrays = tuple(rest)
+        dt = sample_period(t)
+    ascending = ascending_times(t)
+    if ascending:
+        cut = window_slice(t, dt, event, t_end)
+    else:  # not a trajectory's times: the mask (same samples, in their order)
+        cut = window_mask(t, event, t_end)
+    if cut is None:
         return None
     stop = window_bounds(event, t_end)[1]
-    dt = float(np.median(np.diff(t)))
     complete = bool(t[-1] >= stop - 0.5 * dt)
-    cut = (t[inside], F[inside], F_ref[inside], i[inside], x[inside])
-    return _Window(*cut, t_stop=stop, complete=complete)
+    F, F_ref, i, x = arrays
+    return _Window(t[cut], F[cut], F_ref[cut], i[cut], x[cut], stop, complete, ascending)
 
 
 def _ss_duration(w: _Window, start: float, ss_window: float | None) -> float:
@@ -350,32 +383,61 @@ def _transition(w: _Window, event: StepEvent, ss: float) -> np.ndarray:
     return w.t < end
 
 
+_LEVELS = tuple(dict.fromkeys((*LAG_LEVELS.values(), *RISE_LIMITS)))  #: crossing levels
+
+
+def _rise_from(crossings: dict[float, tuple[float, int]]) -> float:
+    """:func:`rise_time_s` from the first crossings (time, index) of its two levels."""
+    (t10, k10), (t90, _) = crossings[RISE_LIMITS[0]], crossings[RISE_LIMITS[1]]
+    return NAN if k10 < 0 else t90 - t10
+
+
 def _window_metrics(w: _Window, event: StepEvent, ss: float) -> dict[str, float]:
+    """Every metric of the window, as the functions above compute them (the same numpy
+    operations on the same samples, so the same bits), with what several of them share
+    computed once: the normalised responses, the steady window and the transition."""
     F_from, F_to, t0 = event.F_from, event.F_to, event.t0
-    F_set = settled_level_N(w.t, w.F, ss)
-    tr = _transition(w, event, ss)
-    exits = band_exits(w.F, F_from, F_to, F_set)
-    lags = {k: lag_s(w.t, w.F, w.F_ref, F_from, F_to, p) for k, p in LAG_LEVELS.items()}
+    t, F, F_ref = w.t, w.F, w.F_ref
+    if w.ascending:  # the steady window and the transition as slices of the window
+        steady = slice(int(np.searchsorted(t, t[-1] - ss, side="left")), None)
+        end = min(t0 + TRANSITION_HALF_WIDTHS * event.half_width, t[-1] - ss)
+        tr: slice | np.ndarray = slice(0, int(np.searchsorted(t, end, side="left")))
+        has_tr = tr.stop > 0
+    else:
+        steady = t >= t[-1] - ss
+        tr = _transition(w, event, ss)
+        has_tr = bool(tr.any())
+    F_steady = F[steady]
+    F_set = float(np.mean(F_steady))
+    d = F_to - F_from
+    y_F = (F - F_from) / d  # as lag_s and rise_time_s normalise
+    y_ref = (F_ref - F_from) / d
+    # the first crossings of each level from the start; the rise time's 90 % crossing,
+    # searched from its 10 % crossing, is the same sample (y >= 0.9 implies y >= 0.1)
+    c_F = {p: _crossing(t, y_F, p) for p in _LEVELS}
+    c_ref = {p: _crossing(t, y_ref, p) for p in _LEVELS}
+    lags = {k: c_F[p][0] - c_ref[p][0] for k, p in LAG_LEVELS.items()}
+    exits = band_exits(F, F_from, F_to, F_set)
     out = {
         **lags,
-        "overshoot_pct": overshoot_pct(w.F, F_from, F_to, F_set),
-        "overshoot_target_pct": overshoot_target_pct(w.F, F_from, F_to),
-        "undershoot_pct": undershoot_pct(w.F, F_from, F_to),
-        "peak_time_s": peak_time_s(w.t, w.F, F_from, F_to, t0),
-        "rise_time_s": rise_time_s(w.t, w.F, F_from, F_to),
-        "ref_rise_time_s": rise_time_s(w.t, w.F_ref, F_from, F_to),
-        "settling_time_s": settling_time_s(w.t, w.F, F_from, F_to, F_set, t0),
-        "steady_state_error_N": steady_state_error_N(w.t, w.F, F_to, ss),
-        "max_error_N": max_error_N(w.F[tr], w.F_ref[tr]) if tr.any() else NAN,
-        "iae_transition_Ns": iae_Ns(w.t[tr], w.F[tr], w.F_ref[tr]),
+        "overshoot_pct": overshoot_pct(F, F_from, F_to, F_set),
+        "overshoot_target_pct": overshoot_target_pct(F, F_from, F_to),
+        "undershoot_pct": undershoot_pct(F, F_from, F_to),
+        "peak_time_s": peak_time_s(t, F, F_from, F_to, t0),
+        "rise_time_s": _rise_from(c_F),
+        "ref_rise_time_s": _rise_from(c_ref),
+        "settling_time_s": settling_time_s(t, F, F_from, F_to, F_set, t0),
+        "steady_state_error_N": float(np.mean(F_steady - F_to)),
+        "max_error_N": max_error_N(F[tr], F_ref[tr]) if has_tr else NAN,
+        "iae_transition_Ns": iae_Ns(t[tr], F[tr], F_ref[tr]),
         "oscillates": float(exits >= OSCILLATION_EXITS),
         "band_exits": exits,
         "peak_current_mA": peak_current_mA(w.i),
         "max_travel_mm": max_travel_mm(w.x),
-        "iae_Ns": iae_Ns(w.t, w.F, w.F_ref),
-        "rms_error_N": rms_error_N(w.F, w.F_ref),
-        "oscillation_count": oscillation_count(w.F, F_from, F_to),
-        "chatter_rate_hz": chatter_rate_hz(w.t, w.i),
+        "iae_Ns": iae_Ns(t, F, F_ref),
+        "rms_error_N": rms_error_N(F, F_ref),
+        "oscillation_count": oscillation_count(F, F_from, F_to),
+        "chatter_rate_hz": chatter_rate_hz(t, w.i),
     }
     return {k: out[k] for k in METRIC_KEYS}
 
@@ -416,7 +478,12 @@ def step_metrics(
         One float per key of `METRIC_KEYS`; NaN where it cannot be computed (see the
         module docstring for truncated runs).
     """
-    w = _window(t, (F, F_ref, i, x), event, t_end)
+    return _step_metrics(_window(t, (F, F_ref, i, x), event, t_end), event, t_end, ss_window)
+
+
+def _step_metrics(
+    w: _Window | None, event: StepEvent, t_end: float, ss_window: float | None
+) -> dict[str, float]:
     if w is None:
         return _nan_metrics()
     start = window_bounds(event, t_end)[0]
@@ -451,12 +518,16 @@ def run_metrics(
     if t_end is None:
         t_end = float(t[-1]) if t.size else NAN
     out: dict[str, float] = {}
+    valid: tuple[np.ndarray, ...] | None = None  # the arrays cut once for both events
     for label, suffix in (("apply", ""), ("remove", "_down")):
         event = _first(events, label)
-        m = (
-            _nan_metrics()
-            if event is None
-            else step_metrics(t, F, F_ref, i, x, event, t_end, ss_window)
-        )
+        if event is None:
+            m = _nan_metrics()
+        else:
+            if valid is None:
+                valid = _valid(t, F, F_ref, i, x)
+                dt = sample_period(valid[0])
+            w = _window(valid[0], valid[1:], event, t_end, dt)
+            m = _step_metrics(w, event, t_end, ss_window)
         out.update({k + suffix: v for k, v in m.items()})
     return out

@@ -42,7 +42,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ehbench.sim.metrics import SS_FRACTION, SS_MAX, window_bounds, window_mask
+from ehbench.sim.metrics import (
+    SS_FRACTION,
+    SS_MAX,
+    ascending_times,
+    sample_period,
+    window_bounds,
+    window_mask,
+    window_slice,
+)
 from ehbench.sim.trajectory import Trajectory
 
 if TYPE_CHECKING:  # the store imports VERDICTS from here; it needs no Case (rig, control)
@@ -135,6 +143,21 @@ def event_parts(
     return inside & ~steady, steady
 
 
+def _event_slices(
+    t: np.ndarray, dt: float, event: StepEvent, t_end: float
+) -> tuple[slice, slice] | None:
+    """:func:`event_parts` as slices of ``t`` in ascending order (``dt = sample_period(t)``):
+    the same samples, the steady window a suffix of the window, the transition the rest."""
+    inside = window_slice(t, dt, event, t_end)
+    if inside is None:
+        return None
+    start, stop = window_bounds(event, t_end)
+    t_last = float(t[inside.stop - 1])
+    cut = int(np.searchsorted(t, t_last - min(SS_FRACTION * (stop - start), SS_MAX), "left"))
+    cut = min(max(cut, inside.start), inside.stop)
+    return slice(inside.start, cut), slice(cut, inside.stop)
+
+
 def run_verdict(traj: Trajectory, case: Case) -> str:
     """The closed-loop verdict of a run: ``ok``, ``limit_cycle``, ``saturated`` or
     ``unstable`` (definitions and precedence in the module docstring).
@@ -155,9 +178,16 @@ def run_verdict(traj: Trajectory, case: Case) -> str:
         return UNSTABLE
     t, F, i = traj["t"], traj["F"], traj["i"]
     t_end = planned_end(traj)
-    parts = [(e, event_parts(t, e, t_end)) for e in traj.events]
+    if ascending_times(t):  # a trajectory's times: the windows are slices
+        dt = sample_period(t)
+        parts = [(e, _event_slices(t, dt, e, t_end)) for e in traj.events]
+    else:
+        parts = [(e, event_parts(t, e, t_end)) for e in traj.events]
     parts = [(e, p) for e, p in parts if p is not None]
-    if any(cycles(F[steady], abs(e.F_to - e.F_from)) for e, (_, steady) in parts):
+    # a contiguous copy of the steady window, as a mask would give (the mean sums the same)
+    if any(
+        cycles(np.ascontiguousarray(F[steady]), abs(e.F_to - e.F_from)) for e, (_, steady) in parts
+    ):
         return LIMIT_CYCLE
     i_rated = case.rig.valve.i_rated
     if any(saturated_fraction(i[tr], i_rated) > SAT_FRACTION for _, (tr, _) in parts):
