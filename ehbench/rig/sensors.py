@@ -52,7 +52,7 @@ def initial_io(x0: np.ndarray) -> np.ndarray:
     return io
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def measure(
     x: np.ndarray, sens: np.ndarray, p: np.ndarray, io: np.ndarray, Ts: float, y: np.ndarray
 ) -> None:

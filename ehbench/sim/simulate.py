@@ -50,7 +50,7 @@ STATUS = {0: "ok", 1: "unstable: non-finite state", 2: "unstable: pressure outsi
           3: "unstable: piston at an end stop"}  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _state_status(x: np.ndarray, p: np.ndarray) -> int:
     for j in range(x.shape[0]):
         if not np.isfinite(x[j]):
@@ -99,7 +99,7 @@ def sample_io(
     return status
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _record(
     k: int, x: np.ndarray, p: np.ndarray, y: np.ndarray, i_cmd: float, i_app: float, out: np.ndarray
 ) -> None:
