@@ -203,3 +203,15 @@ def test_the_plain_recomputation_can_fail():
     plain = _plain_run(t, F, F_ref, i, x, events, float(t[-1]))
     shifted = M.run_metrics(t[1:], F[:-1], F_ref[:-1], i[:-1], x[:-1], events, float(t[-1]))
     assert _bits(shifted) != _bits(plain)
+
+
+def test_finite_sample_period_is_the_median_spacing():
+    """The median without np.median's wrapping, bit for bit, on odd and even counts of
+    uniform, jittered, repeated and scattered times."""
+    rng = np.random.default_rng(11)
+    for n in [*range(0, 40), 1000, 1001, 4096]:
+        for t in (np.arange(n) * 1e-3, np.arange(n) * 1e-3 + rng.normal(0, 1e-7, n),
+                  np.round(np.arange(n) * 1e-3, 2), np.sort(rng.uniform(0, 5, n)),
+                  rng.normal(0, 1, n)):  # fmt: skip
+            want = M.sample_period(t)
+            assert np.float64(M.finite_sample_period(t)).tobytes() == np.float64(want).tobytes()

@@ -296,8 +296,10 @@ def _valid(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:
     """Cut all arrays to their common length and before the first non-finite sample."""
     arrs = [np.asarray(a, dtype=float).ravel() for a in arrays]
     n = min(a.size for a in arrs)
-    bad = np.flatnonzero(~np.all([np.isfinite(a[:n]) for a in arrs], axis=0))
-    n = int(bad[0]) if bad.size else n
+    finite = np.isfinite(arrs[0][:n])
+    for a in arrs[1:]:
+        finite &= np.isfinite(a[:n])
+    n = n if finite.all() else int(np.argmin(finite))  # the first sample not finite in all
     return tuple(a[:n] for a in arrs)
 
 
@@ -311,6 +313,21 @@ def window_bounds(event: StepEvent, t_end: float) -> tuple[float, float]:
 def sample_period(t: np.ndarray) -> float:
     """The median sample spacing of ``t`` [s] (0 for fewer than two samples)."""
     return float(np.median(np.diff(t))) if t.size > 1 else 0.0
+
+
+def finite_sample_period(t: np.ndarray) -> float:
+    """:func:`sample_period` of finite times, without np.median's wrapping: the middle
+    order statistic of the spacings (odd count) or the mean of the two middle ones (even),
+    as np.median takes them (its mean of two values is their sum halved)."""
+    d = np.diff(t)
+    n = d.size
+    if n == 0:
+        return 0.0
+    h = n // 2
+    if n % 2:
+        return float(np.partition(d, h)[h])
+    part = np.partition(d, (h - 1, h))
+    return float((part[h - 1] + part[h]) / 2.0)
 
 
 def window_mask(t: np.ndarray, event: StepEvent, t_end: float) -> np.ndarray | None:
@@ -351,7 +368,7 @@ def _window(
     if dt is None:
         t, *rest = _valid(t, *arrays)
         arrays = tuple(rest)
-        dt = sample_period(t)
+        dt = finite_sample_period(t)
     ascending = ascending_times(t)
     if ascending:
         cut = window_slice(t, dt, event, t_end)
@@ -526,7 +543,7 @@ def run_metrics(
         else:
             if valid is None:
                 valid = _valid(t, F, F_ref, i, x)
-                dt = sample_period(valid[0])
+                dt = finite_sample_period(valid[0])
             w = _window(valid[0], valid[1:], event, t_end, dt)
             m = _step_metrics(w, event, t_end, ss_window)
         out.update({k + suffix: v for k, v in m.items()})

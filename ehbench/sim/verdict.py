@@ -46,7 +46,7 @@ from ehbench.sim.metrics import (
     SS_FRACTION,
     SS_MAX,
     ascending_times,
-    sample_period,
+    finite_sample_period,
     window_bounds,
     window_mask,
     window_slice,
@@ -179,7 +179,7 @@ def run_verdict(traj: Trajectory, case: Case) -> str:
     t, F, i = traj["t"], traj["F"], traj["i"]
     t_end = planned_end(traj)
     if ascending_times(t):  # a trajectory's times: the windows are slices
-        dt = sample_period(t)
+        dt = finite_sample_period(t)
         parts = [(e, _event_slices(t, dt, e, t_end)) for e in traj.events]
     else:
         parts = [(e, event_parts(t, e, t_end)) for e in traj.events]
