@@ -130,3 +130,17 @@ def test_nominal_trajectory_bits(nominal_run):
     traj, _ = nominal_run
     assert traj.ok and traj.data.shape == (1001, 16)
     assert hashlib.sha256(traj.data.tobytes()).hexdigest() == NOMINAL_SHA256
+
+
+@pytest.mark.parametrize("noise", ["p_noise", "x_noise", "F_noise"])
+def test_the_kernel_seed_is_the_case_seed_when_a_sensor_is_noisy(nominal_case, noise):
+    """simulate skips the run id's hash for the seed when no sensor draws noise; any one
+    noisy sensor gets the case's seed (a wrong seed would change the noisy runs' bits)."""
+    from ehbench.sim.simulate import _kernel_seed
+
+    s = nominal_case.rig.sensors
+    assert s.p_noise == s.x_noise == s.F_noise == 0.0
+    assert _kernel_seed(nominal_case) == 0
+    rig = dataclasses.replace(nominal_case.rig, sensors=dataclasses.replace(s, **{noise: 1e-6}))
+    noisy = dataclasses.replace(nominal_case, rig=rig)
+    assert _kernel_seed(noisy) == noisy.noise_seed() != 0

@@ -250,6 +250,13 @@ def compile_notice(integrator: str = "rk4") -> None:
         announce_compile()
 
 
+def _kernel_seed(case: Case) -> int:
+    """The seed the loop gives the sensors' generator: the case's noise seed when a sensor
+    is noisy; 0 otherwise, when nothing is drawn (it saves the run id's hash, ~50 us)."""
+    s = case.rig.sensors
+    return case.noise_seed() if s.p_noise > 0 or s.x_noise > 0 or s.F_noise > 0 else 0
+
+
 def simulate(case: Case) -> Trajectory:
     """Run one case and return its Trajectory; an unstable run stops early with its status.
     The first call in a process with an empty kernel cache says so on stderr (about 10 s)."""
@@ -270,7 +277,7 @@ def simulate(case: Case) -> Trajectory:
     args = (x, p, sens, io, entry.kind_id, cp, cs, np.ascontiguousarray(fd),
             np.ascontiguousarray(dfd), Ts)  # fmt: skip
     if case.sim.integrator == "rk4":
-        code, rows = closed_loop(*args, case.sim.substeps, case.sim.delay, case.noise_seed(), out)
+        code, rows = closed_loop(*args, case.sim.substeps, case.sim.delay, _kernel_seed(case), out)
     else:
-        code, rows = _reference_loop(*args, case, case.noise_seed(), out)
+        code, rows = _reference_loop(*args, case, _kernel_seed(case), out)
     return Trajectory(out[:rows], STATUS[int(code)], n, tuple(case.reference.steps()))
