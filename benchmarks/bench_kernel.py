@@ -10,7 +10,11 @@ The run is the nominal case (``experiments/nominal.yaml``: paper rig, NLC k_o = 
   scipy loop at the loosest tolerance whose error is at most the compiled loop's; their
   ratio; the real-time factor (simulated s per wall s);
 - JIT: a fresh interpreter on an empty ``NUMBA_CACHE_DIR`` (cold compile) and a second
-  fresh one on the same cache (cached load).
+  fresh one on the same cache (cached load);
+- per case, besides the kernel: the wall time of ``trajectory_metrics`` and of
+  ``run_verdict`` on the nominal run (best of 7 rounds of 200 calls), the Python work a
+  worker does per case after the compiled loop, and of ``simulate`` against the compiled
+  ``closed_loop`` alone (its Python set-up: packing, the reference, the Trajectory).
 
 The scipy loop (:func:`scipy_loop`) is the same sampled loop driven from Python: per sample
 ``ehbench.sim.simulate.sample_io`` (state check, sensors, controller, record), then
@@ -177,6 +181,24 @@ def _plain_entry(method: str, rtol: str, out: str) -> None:
     print(wall)
 
 
+def per_case_python(case) -> dict:
+    """Best per-call times [ms] of the metrics, the verdict, simulate and the bare loop."""
+    from ehbench.sim.evaluate import trajectory_metrics
+    from ehbench.sim.simulate import simulate
+    from ehbench.sim.verdict import run_verdict
+
+    traj = simulate(case)
+
+    def per_call(fn, calls: int) -> float:
+        return best_time(lambda: [fn() for _ in range(calls)], 7) / calls
+
+    return {
+        "metrics_ms": 1e3 * per_call(lambda: trajectory_metrics(traj), 200),
+        "verdict_ms": 1e3 * per_call(lambda: run_verdict(traj, case), 200),
+        "simulate_ms": 1e3 * per_call(lambda: simulate(case), 5),
+    }
+
+
 def main() -> dict:
     from ehbench.sim.simulate import simulate
 
@@ -194,6 +216,10 @@ def main() -> dict:
     rk4_wall = best_time(lambda: simulate(case), 7)
     print(f"  compiled RK4: max|dF| = {rk4_err:.3e} N ({100 * rk4_err / step:.2e} % of step), "
           f"{rk4_wall * 1e3:.2f} ms per run", flush=True)  # fmt: skip
+    per_case = per_case_python(case)
+    print(f"  per case: metrics {per_case['metrics_ms']:.3f} ms, verdict "
+          f"{per_case['verdict_ms']:.3f} ms, simulate {per_case['simulate_ms']:.3f} ms "
+          f"({per_case['simulate_ms'] / duration:.3f} ms per simulated s)", flush=True)  # fmt: skip
     scipy = scipy_at_rk4_accuracy(case, ref, rk4_err)
     plain = {}
     for method, s in scipy.items():
@@ -203,7 +229,8 @@ def main() -> dict:
               f"{plain[method]['err_N']:.3e} N, {wall:.2f} s", flush=True)  # fmt: skip
     cold, cached = jit_times()
     figures = {"rk4_err_N": rk4_err, "rk4_wall_s": rk4_wall, "rt_factor": duration / rk4_wall,
-               "scipy": scipy, "plain": plain, "jit_cold": cold, "jit_cached": cached}  # fmt: skip
+               "scipy": scipy, "plain": plain, "jit_cold": cold, "jit_cached": cached,
+               **per_case}  # fmt: skip
     print_summary(figures)
     return figures
 
@@ -218,6 +245,10 @@ def print_summary(fig: dict) -> None:
                   f"{fig['rk4_err_N']:.2e} N): {s['wall_s']:.2f} s; the compiled loop is "
                   f"{s['wall_s'] / fig['rk4_wall_s']:.0f}x faster")  # fmt: skip
     print("  (target: >= 100x against the plain scipy loop)")
+    if "metrics_ms" in fig:
+        share = 100 * (fig["metrics_ms"] + fig["verdict_ms"]) / (1e3 * fig["rk4_wall_s"])
+        print(f"  per case after the loop: metrics {fig['metrics_ms']:.3f} ms, verdict "
+              f"{fig['verdict_ms']:.3f} ms ({share:.0f} % of the run's simulate)")  # fmt: skip
     if not fig["scipy"]:
         print(f"  no scipy tolerance in {RTOLS} reached the RK4 error")
     for label, t in (("cold JIT (empty cache)", fig["jit_cold"]),
