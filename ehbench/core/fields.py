@@ -11,11 +11,20 @@ conversion and the plausibility check, which applies to spec values only).
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import dataclasses
 import functools
 import math
 import typing
+from collections.abc import Iterator
 from typing import Any
+
+#: True while a caller builds objects whose every numeric field it has already checked
+#: against its bounds (:func:`bounds_prechecked`): :func:`check_bounds` then passes them.
+_PRECHECKED: contextvars.ContextVar[bool] = contextvars.ContextVar(
+    "ehbench_bounds_prechecked", default=False
+)
 
 
 def fld(
@@ -67,10 +76,42 @@ def _declared_bounds(cls: type) -> tuple[tuple[dataclasses.Field, str, Any, Any,
                   f.metadata.get("lo_open")) for f in dataclasses.fields(cls))  # fmt: skip
 
 
+@contextlib.contextmanager
+def bounds_prechecked() -> Iterator[None]:
+    """Within this block :func:`check_bounds` passes every object: for a caller that builds
+    objects which differ from ones that passed it only in fields whose values it has
+    checked itself with :func:`in_bounds` (the study expansion, a column at a time). The
+    rest of a ``__post_init__`` (cross-field checks) runs as always."""
+    token = _PRECHECKED.set(True)
+    try:
+        yield
+    finally:
+        _PRECHECKED.reset(token)
+
+
+def in_bounds(meta: Any, values: Any) -> Any:
+    """Elementwise: whether each of ``values`` (a float64 array) passes :func:`bound_error`
+    for the field metadata ``meta`` (finite, and inside lo/hi): :func:`check_bounds`'s
+    verdict on one field, for a whole column at once."""
+    import numpy as np
+
+    x = np.asarray(values, dtype=np.float64)
+    lo, hi, lo_open = meta.get("lo"), meta.get("hi"), meta.get("lo_open")
+    ok = np.isfinite(x)
+    if lo is not None:
+        ok &= (x > lo) if lo_open else (x >= lo)
+    if hi is not None:
+        ok &= x <= hi
+    return ok
+
+
 def check_bounds(obj: Any) -> None:
     """Raise ``ValueError`` naming the first numeric field outside its declared bounds
     (:func:`bound_error`; a value inside them is passed by the inlined comparison, built
-    every time a case is: the same verdict, without the message's work)."""
+    every time a case is: the same verdict, without the message's work). Inside
+    :func:`bounds_prechecked` it passes at once."""
+    if _PRECHECKED.get():
+        return
     for f, name, lo, hi, lo_open in _declared_bounds(type(obj)):
         value = getattr(obj, name)
         if isinstance(value, bool) or not isinstance(value, (int, float)):

@@ -117,3 +117,68 @@ def _json_default(obj: Any) -> Any:
     if isinstance(obj, tuple):
         return list(obj)
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+#: marker strings placed in a case's dict where a template's values go (JSON-encoded they
+#: are found and cut out of the text: no parameter value or name contains them)
+_SLOT = "\x00ehbench-slot-{}\x00"
+
+
+class IdentityTemplate:
+    """:meth:`Case.identity` of cases that differ from ``base`` only in given real-valued
+    fields (dotted keys of ``to_dict()``: ``rig.actuator.beta_e``) and their label, without
+    a ``to_dict`` per case: both JSON texts of the base with the slots cut out, joined
+    around each case's values (``float.__repr__``, what :mod:`json` writes for a finite
+    float). :meth:`identity` gives the same strings as ``Case.identity`` of the built case
+    when every value is a finite float; the caller guarantees that (the study expansion
+    validates its columns first) and tests/test_sampling.py compares the two."""
+
+    def __init__(self, base: Case, keys: tuple[str, ...]) -> None:
+        content = base.to_dict()
+        for j, key in enumerate(keys):
+            *parents, leaf = key.split(".")
+            node = content
+            for part in parents:
+                node = node[part]
+            if not isinstance(node.get(leaf), float):
+                raise ValueError(f"{key}: not a real-valued field of the case")
+            node[leaf] = _SLOT.format(j)
+        content["label"] = _SLOT.format(len(keys))
+        listed = json.dumps(content, sort_keys=True, default=list)
+        content.pop("label")
+        hashed = json.dumps(content, sort_keys=True, separators=(",", ":"), default=_json_default)
+        self.n = len(keys)
+        self._listed = _cut(listed, len(keys) + 1)
+        self._hashed = _cut(hashed, len(keys))
+
+    def identity(self, values: list[float], label: str) -> tuple[str, str]:
+        """(run id, listing JSON) of the base with ``values`` (in ``keys`` order) and
+        ``label``; the values must be finite floats."""
+        texts = [float.__repr__(v) for v in values]
+        parts, order = self._hashed
+        out = [parts[0]]
+        for k, slot in enumerate(order):
+            out += (texts[slot], parts[k + 1])
+        run_id = hashlib.sha256("".join(out).encode()).hexdigest()[:16]
+        texts.append(json.dumps(label))
+        parts, order = self._listed
+        out = [parts[0]]
+        for k, slot in enumerate(order):
+            out += (texts[slot], parts[k + 1])
+        return run_id, "".join(out)
+
+
+def _cut(text: str, n: int) -> tuple[list[str], list[int]]:
+    """The literal parts of ``text`` around the JSON-encoded slots 0..n-1 and the slot
+    number of each gap, in text order; ValueError unless each slot occurs exactly once."""
+    marks = {json.dumps(_SLOT.format(j)): j for j in range(n)}
+    found = sorted((text.find(m), m) for m in marks)
+    if any(pos < 0 or text.count(m) != 1 for pos, m in found):
+        raise ValueError("a template slot is missing or repeated")
+    parts, order, at = [], [], 0
+    for pos, m in found:
+        parts.append(text[at:pos])
+        order.append(marks[m])
+        at = pos + len(m)
+    parts.append(text[at:])
+    return parts, order

@@ -36,7 +36,7 @@ from ehbench.core.strict import SpecError, merge
 from ehbench.core.units import SIValue
 from ehbench.sim.case import Case, field_names
 from ehbench.store import Listing, make_listing
-from ehbench.study import frequency
+from ehbench.study import frequency, rows
 from ehbench.study.bases import group_base, parse_controllers
 from ehbench.study.keys import (
     STRUCTURAL,
@@ -326,13 +326,31 @@ def iter_expand(spec: Spec) -> Iterator[StudyCase]:
 def _cases(spec: Spec, blocks: dict, groups: tuple[Group, ...]) -> Iterator[StudyCase]:
     for group in groups:
         bases: dict[tuple, Case] = {}  # memo: structural values -> the group's base case
-        cases = (
+        cases = _sampled_cases(spec, blocks, group, bases) if group.design is not None else None
+        cases = cases or (
             _study_case(spec, blocks, group, position, assign, bases)
             for position, assign in enumerate(iter_assignments(group))
         )
         yield from with_seeds(
             spec, parse_noise(spec, group.name, spec.doc["groups"][group.name]), cases
         )
+
+
+def _sampled_cases(spec: Spec, blocks: dict, group: Group, bases: dict) -> Iterator | None:
+    """The cases of a sampled group by :mod:`ehbench.study.rows` (the same cases as
+    :func:`_study_case` gives, a few times cheaper), None where that path does not apply."""
+    bases[()] = base = group_base(spec, blocks, group, ())
+    keys = rows.prepare(base, group)
+    if keys is None:
+        return None
+    axes = group.axes
+
+    def general(row: int) -> tuple:
+        sc = _study_case(spec, blocks, group, row, tuple((a, row) for a in axes), bases)
+        return sc.position, sc.label, sc.params, sc.given, sc.case, sc.run_id, sc.case_json
+
+    name = group.name
+    return (StudyCase(name, *r) for r in rows.sampled_rows(base, group, keys, general))
 
 
 def expand(spec: Spec) -> list[StudyCase]:

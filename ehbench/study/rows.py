@@ -1,0 +1,182 @@
+"""The cases of a sampled group (``monte_carlo``, ``sensitivity``) built from its design's
+rows at a fraction of the per-case cost of the general path (:func:`ehbench.study.groups`'s
+``_study_case``, kept as the reference), with the same cases, run ids, listing JSON and
+errors.
+
+The general path merges a nested dict per varied key (unit conversion, type checks, every
+field's bounds, ``dataclasses.replace`` up the path) and serialises the whole case twice to
+hash it. A sampled key is a real-valued field whose values are SI floats (or factors on the
+group base's value), so here each column is made SI and checked against its field's bounds
+once, as an array (:func:`ehbench.core.fields.in_bounds`); each case is then the group base
+with its values set, object by object along each key's path in the order the general path
+applies them (absolute values, then factors), each object's ``__post_init__`` run as
+``dataclasses.replace`` would (its cross-field checks included; the per-field bounds it
+would recheck are the ones checked above: :func:`ehbench.core.fields.bounds_prechecked`);
+its run id and JSON come from a template of the base's JSON
+(:class:`ehbench.sim.case.IdentityTemplate`). A group whose column fails a bounds check, or
+a row whose objects refuse their values, goes the general way, which raises the error it
+always did; so does a key this path does not know how to set.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ehbench.core.fields import bounds_prechecked, in_bounds
+from ehbench.core.units import SIValue
+from ehbench.sim.case import Case, IdentityTemplate
+from ehbench.study.keys import Axis, Group, field_hints
+from ehbench.study.sampling import Column
+
+BLOCK = 4096  #: rows made Python floats at once (memory stays flat in the group's size)
+
+#: (position, label, params, given, case, run id, case JSON) of one row
+Row = tuple[int, str, tuple, tuple, Case, str, str]
+
+
+@dataclass(frozen=True)
+class _Key:
+    """One sampled key: its axis, where it sits in the case and how its column is made SI."""
+
+    axis: Axis
+    section: str
+    names: tuple[str, ...]  # field names from the section object down to the leaf
+    base: float | None  # the group base's value a factor multiplies (None: absolute values)
+
+    def si(self, start: int, stop: int) -> np.ndarray:
+        """The SI values of rows start..stop-1 (factor times base value: elementwise,
+        bitwise Python's ``f * base``)."""
+        x = self.axis.values.array[start:stop]  # type: ignore[attr-defined]
+        return x if self.base is None else x * self.base
+
+
+def _path(base: Case, axis: Axis) -> tuple[str, tuple[str, ...], Any] | None:
+    """(section, field names, leaf field metadata) of a real-valued key, else None."""
+    section, *names = axis.key.split(".")
+    obj: Any = getattr(base, section, None)
+    for j, name in enumerate(names):
+        fields = getattr(type(obj), "__dataclass_fields__", None)
+        if not fields or name not in fields or not hasattr(obj, "__dict__"):
+            return None
+        if j == len(names) - 1:
+            if field_hints(type(obj))[name] is not float or not isinstance(
+                obj.__dict__[name], float
+            ):
+                return None
+            return section, tuple(names), fields[name].metadata
+        obj = obj.__dict__[name]
+    return None
+
+
+def prepare(base: Case, group: Group) -> list[_Key] | None:
+    """The keys of a sampled group in the order the general path applies them, each column
+    in SI and checked against its field's bounds; None where this path does not apply (a
+    key it cannot set, a value out of bounds: the general path reports that one)."""
+    axes = group.axes
+    if not axes or not all(isinstance(a.values, Column) for a in axes):
+        return None
+    ordered = [a for a in axes if not a.values.scale] + [a for a in axes if a.values.scale]
+    keys = []
+    for a in ordered:
+        where = _path(base, a)
+        if where is None:
+            return None
+        section, names, meta = where
+        col: Column = a.values  # type: ignore[assignment]
+        scale = None
+        if col.scale:
+            obj: Any = getattr(base, section)
+            for name in names:
+                obj = obj.__dict__[name]
+            scale = float(obj)
+        key = _Key(a, section, names, scale)
+        n = len(col)
+        if not all(bool(np.all(in_bounds(meta, key.si(i, i + BLOCK)))) for i in range(0, n, BLOCK)):
+            return None
+        keys.append(key)
+    return keys
+
+
+def _set(obj: Any, name: str, value: Any) -> Any:
+    """``dataclasses.replace(obj, name=value)`` for a frozen dataclass without init=False
+    fields: a copy of its fields with one changed, then its ``__post_init__``."""
+    cls = type(obj)
+    new = object.__new__(cls)
+    d = new.__dict__
+    d.update(obj.__dict__)
+    d[name] = value
+    post = getattr(cls, "__post_init__", None)
+    if post is not None:
+        post(new)
+    return new
+
+
+def _label_parts(group: Group) -> tuple[list[str], list[bool]]:
+    """'<leaf>=' (the full key where two axes share a leaf) of each axis, in axis order, and
+    whether it shows a factor (as :func:`ehbench.study.groups._label`)."""
+    leaves = [a.key.rsplit(".", 1)[-1] for a in group.axes]
+    heads = [
+        f"{leaf if leaves.count(leaf) == 1 else a.key}="
+        for a, leaf in zip(group.axes, leaves, strict=True)
+    ]
+    return heads, [bool(a.values.scale) for a in group.axes]
+
+
+def sampled_rows(
+    base: Case, group: Group, keys: list[_Key], general: Callable[[int], Row]
+) -> Iterator[Row]:
+    """The rows of a prepared sampled group (:func:`prepare`), in order; ``general(row)``
+    builds one the general way (it raises the error of a row whose objects refuse it)."""
+    order = {k.axis.key: j for j, k in enumerate(keys)}
+    axis_keys = [k.axis.key for k in keys]
+    template = IdentityTemplate(base, tuple(axis_keys))
+    pos_of = [order[a.key] for a in group.axes]  # axis j -> its place in keys
+    heads, factor_shown = _label_parts(group)
+    prefix = f"{group.name}: "
+    sections = {k.section for k in keys}
+    n = len(group.axes[0].values)
+    case_dict = base.__dict__
+    for start in range(0, n, BLOCK):
+        stop = min(n, start + BLOCK)
+        si = [k.si(start, stop).tolist() for k in keys]
+        raw = [k.axis.values.array[start:stop].tolist() for k in keys]  # type: ignore[attr-defined]
+        for r in range(stop - start):
+            row = start + r
+            vals = [col[r] for col in si]
+            try:
+                with bounds_prechecked():
+                    state = {s: case_dict[s] for s in sections}
+                    for k, v in zip(keys, vals, strict=True):
+                        chain = [state[k.section]]
+                        for name in k.names[:-1]:
+                            chain.append(chain[-1].__dict__[name])
+                        new = _set(chain[-1], k.names[-1], v)
+                        for obj, name in zip(
+                            reversed(chain[:-1]), reversed(k.names[:-1]), strict=True
+                        ):
+                            new = _set(obj, name, new)
+                        state[k.section] = new
+            except (ValueError, TypeError):  # the general path says why, as it always did
+                yield general(row)
+                continue
+            shown = [raw[j][r] for j in pos_of]
+            label = prefix + ", ".join(
+                f"{h}x{x:g}" if f else f"{h}{x:g}"
+                for h, f, x in zip(heads, factor_shown, shown, strict=True)
+            )
+            case = object.__new__(Case)
+            cd = case.__dict__
+            cd.update(case_dict)
+            cd.update(state)
+            cd["label"] = label
+            params = tuple((a.key, vals[p]) for a, p in zip(group.axes, pos_of, strict=True))
+            given = tuple(
+                (a.key, {"scale": x} if f else SIValue(x))
+                for a, f, x in zip(group.axes, factor_shown, shown, strict=True)
+            )
+            run_id, case_json = template.identity(vals, label)
+            yield row, label, params, given, case, run_id, case_json
