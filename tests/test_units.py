@@ -177,3 +177,19 @@ def test_the_doc_table_matches_the_declarations():
 
 if __name__ == "__main__":
     print(plausible_table(sections()))
+
+
+def test_quantity_strings_are_memoised_with_the_same_value_and_errors_every_time():
+    """to_si caches a quantity string's SI value (a spec's strings are parsed once per
+    process): the cached value is bitwise pint's, and a bad string raises on every call."""
+    from ehbench.core import units
+
+    units._quantity_si.cache_clear()
+    fresh = units._quantity_si.__wrapped__("2.75 cm^3/(s*mA*MPa^0.5)", "m^3/(s*A*Pa^0.5)")
+    first = units.to_si("2.75 cm^3/(s*mA*MPa^0.5)", "m^3/(s*A*Pa^0.5)")
+    again = units.to_si("2.75 cm^3/(s*mA*MPa^0.5)", "m^3/(s*A*Pa^0.5)")
+    assert first == again == fresh and units._quantity_si.cache_info().hits == 1
+    for _ in range(2):
+        with pytest.raises(ValueError, match="has units of"):
+            units.to_si("850 MPa", "m")
+    assert units._quantity_si.cache_info().currsize == 1

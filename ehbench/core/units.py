@@ -68,6 +68,13 @@ def to_si(value: Any, unit: str) -> float:
     plain = plain_number(value)
     if plain is not None:
         return plain
+    return _quantity_si(value, unit)
+
+
+@lru_cache(maxsize=4096)
+def _quantity_si(value: str, unit: str) -> float:
+    """A quantity string in ``unit`` [SI] (memoised: a spec's strings are parsed by pint once
+    per process, not once per case; an error is raised, and never cached, every time)."""
     try:
         q = registry().Quantity(value)
     except Exception as exc:  # pint raises several unrelated types for bad strings
