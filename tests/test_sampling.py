@@ -103,6 +103,53 @@ def test_truncated_normal_stays_inside_with_the_analytic_mean():
     assert abs(x.mean() - mean) < 4 * x.std() / math.sqrt(N_BIG)
 
 
+#: (a, b) in standard deviations: every branch of scipy's truncnorm ppf (a < 0 or not; the
+#: mass left of 0, right of 0 or across it), narrow, wide and far in the tails
+TRUNC_AB = [(-2, 2), (-3, -1), (0.5, 3), (0, 1), (-1, 0), (-0.2, 0.2), (-8, -7), (7, 9),
+            (-1e-3, 5), (1e-9, 1), (-0.6667, 1.0)]  # fmt: skip
+
+
+@pytest.mark.parametrize(("a", "b"), TRUNC_AB)
+def test_truncated_normal_ppf_is_bitwise_scipy_stats(a, b):
+    """sampling.truncnorm_ppf (scipy.special only) against scipy.stats.truncnorm.ppf, bit
+    for bit, on open uniforms of several lengths and locations/scales; negative control:
+    the next float of loc differs."""
+    from scipy import stats
+
+    from ehbench.study.sampling import truncnorm_ppf
+
+    rng = key_stream(5, f"{a},{b}")
+    for n in (1, 7, 1000):
+        q = open_uniform(rng, n)
+        for loc, sd in ((0.0, 1.0), (850e6, 60e6), (1.0, 0.1)):
+            ref = stats.truncnorm.ppf(q, a, b, loc=loc, scale=sd)
+            got = truncnorm_ppf(q, a, b, loc, sd)
+            assert got.shape == ref.shape and got.tobytes() == ref.tobytes()
+        nudged = truncnorm_ppf(q, a, b, math.nextafter(1.0, 2.0), 0.1)
+        assert nudged.tobytes() != truncnorm_ppf(q, a, b, 1.0, 0.1).tobytes()
+
+
+def test_sampling_every_distribution_leaves_scipy_stats_unimported():
+    """scipy.stats costs a parent about half a second to import; drawing a Monte Carlo
+    design needs scipy.special only."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from ehbench.study.sampling import Distribution, monte_carlo_matrix\n"
+        "ds = [Distribution('k', 'normal', (('mean', 1.0), ('sd', 0.1))),\n"
+        "      Distribution('k', 'lognormal', (('median', 1.0), ('sigma', 0.1))),\n"
+        "      Distribution('k', 'uniform', (('low', 1.0), ('high', 2.0))),\n"
+        "      Distribution('k', 'truncated_normal', (('mean', 1.0), ('sd', 0.1),\n"
+        "                   ('low', 0.8), ('high', 1.2)))]\n"
+        "monte_carlo_matrix(tuple(ds), 100, 1)\n"
+        "print('scipy.stats' in sys.modules, 'scipy.special' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "True"]
+
+
 # --- purity -----------------------------------------------------------------------------
 
 

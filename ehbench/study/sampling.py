@@ -68,17 +68,56 @@ class Distribution:
 
     def ppf(self, u: np.ndarray) -> np.ndarray:
         """Inverse CDF at probabilities ``u`` in (0, 1)."""
-        from scipy import special, stats
-
         p = dict(self.params)
-        if self.dist == "normal":
-            return p["mean"] + p["sd"] * special.ndtri(u)
         if self.dist == "uniform":
             return p["low"] + (p["high"] - p["low"]) * u
+        from scipy import special
+
+        if self.dist == "normal":
+            return p["mean"] + p["sd"] * special.ndtri(u)
         if self.dist == "lognormal":
             return p["median"] * np.exp(p["sigma"] * special.ndtri(u))
         a, b = (p["low"] - p["mean"]) / p["sd"], (p["high"] - p["mean"]) / p["sd"]
-        return np.asarray(stats.truncnorm.ppf(u, a, b, loc=p["mean"], scale=p["sd"]))
+        return truncnorm_ppf(u, a, b, p["mean"], p["sd"])
+
+
+def truncnorm_ppf(q: np.ndarray, a: float, b: float, loc: float, scale: float) -> np.ndarray:
+    """``scipy.stats.truncnorm.ppf(q, a, b, loc, scale)`` for probabilities ``q`` in the
+    open (0, 1) and a < b, scale > 0, bitwise: the same ``scipy.special`` calls on arrays of
+    the same shapes as scipy's ``truncnorm_gen._ppf`` and ``rv_continuous.ppf`` make
+    (scipy 1.17; tests/test_sampling.py compares the two), without importing
+    ``scipy.stats``, which costs a Monte Carlo study's parent about half a second (most of
+    what a profile of the expansion books to the ppf)."""
+    from scipy import special as sc
+
+    shape = np.shape(q)
+    q = np.atleast_1d(np.asarray(q, dtype=np.float64)).ravel()
+    a_, b_ = np.full(q.shape, float(a)), np.full(q.shape, float(b))
+    if a < 0:  # ppf_left
+        log_phi = sc.logsumexp([sc.log_ndtr(a_), np.log(q) + _log_gauss_mass(a_, b_)], axis=0)
+        x = sc.ndtri_exp(log_phi)
+    else:  # ppf_right
+        log_phi = sc.logsumexp([sc.log_ndtr(-b_), np.log1p(-q) + _log_gauss_mass(a_, b_)], axis=0)
+        x = -sc.ndtri_exp(log_phi)
+    return (x * np.full(q.shape, float(scale)) + np.full(q.shape, float(loc))).reshape(shape)
+
+
+def _log_gauss_mass(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """scipy.stats' ``_log_gauss_mass`` for arrays of one (a, b): log of the Gaussian mass
+    in [a, b], worked in the left tail."""
+    from scipy import special as sc
+
+    def left(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return sc.logsumexp([sc.log_ndtr(b), sc.log_ndtr(a) + np.pi * 1j], axis=0)
+
+    out = np.full_like(a, fill_value=np.nan, dtype=np.complex128)
+    if b[0] <= 0:
+        out[:] = left(a, b)
+    elif a[0] > 0:
+        out[:] = left(-b, -a)
+    else:
+        out[:] = sc.log1p(-sc.ndtr(a) - sc.ndtr(-b))
+    return np.real(out)
 
 
 @dataclass(frozen=True)
