@@ -56,6 +56,8 @@ def nominal_run(nominal_case: Case):
 # its storage directory (.hypothesis/ under the working directory): pointed at the temp dir,
 # so no .hypothesis/ appears in the repository. HYPOTHESIS_PROFILE=explore draws random
 # examples, still without a database, for a local hunt.
+# pint's unit-definition cache (ehbench.core.units.registry) in the temp dir, not the home
+os.environ.setdefault("EHBENCH_UNIT_CACHE", str(Path(tempfile.gettempdir()) / "ehbench-units"))
 os.environ.setdefault(
     "HYPOTHESIS_STORAGE_DIRECTORY", str(Path(tempfile.gettempdir()) / "ehbench-hypothesis")
 )

@@ -193,3 +193,56 @@ def test_quantity_strings_are_memoised_with_the_same_value_and_errors_every_time
         with pytest.raises(ValueError, match="has units of"):
             units.to_si("850 MPa", "m")
     assert units._quantity_si.cache_info().currsize == 1
+
+
+_PARSE_ALL = """
+import glob, json, sys, yaml
+from ehbench.core.units import registry
+def strings(node):
+    if isinstance(node, dict):
+        for v in node.values(): yield from strings(v)
+    elif isinstance(node, list):
+        for v in node: yield from strings(v)
+    elif isinstance(node, str) and any(c.isdigit() for c in node) and len(node) < 60:
+        yield node
+seen = set()
+for path in sorted(glob.glob("experiments/*.yaml") + glob.glob("tests/bad_inputs/*.yaml")):
+    try:
+        seen.update(strings(yaml.safe_load(open(path))))
+    except (yaml.YAMLError, UnicodeDecodeError):  # the bad inputs include broken files
+        pass
+out = []
+for s in sorted(seen) + ["1 psi", "3 bar", "2 gallon/minute", "5 lbf", "1e3 1/s"]:
+    try:
+        q = registry().Quantity(s).to_base_units()
+        out.append([s, repr(float(q.magnitude)), str(q.units)])
+    except Exception as exc:
+        out.append([s, type(exc).__name__])
+print(json.dumps([str(registry().cache_folder), out]))
+"""
+
+
+def test_the_cached_unit_registry_parses_every_spec_string_as_a_fresh_one(tmp_path):
+    """pint's definition cache (core.units.registry: built once, then loaded from it)
+    gives the same quantities, bit for bit, as a registry built from the text, for every
+    quantity-like string of experiments/ and tests/bad_inputs/ and a few foreign units."""
+    import json
+    import os
+
+    root = Path(__file__).resolve().parents[1]
+
+    def parse(cache: str) -> tuple[str, list]:
+        env = dict(os.environ, EHBENCH_UNIT_CACHE=cache, PYTHONPATH=str(root))
+        done = subprocess.run([sys.executable, "-c", _PARSE_ALL], cwd=root, env=env,
+                              capture_output=True, text=True, check=True)  # fmt: skip
+        folder, rows = json.loads(done.stdout)
+        return folder, rows
+
+    cache = tmp_path / "units"
+    built, first = parse(str(cache))  # builds the cache
+    assert Path(built).parent == cache and any(Path(built).glob("*.pickle"))
+    loaded, again = parse(str(cache))  # loads it
+    none, fresh = parse("off")
+    assert none == "None" and len(fresh) > 50
+    assert first == fresh and again == fresh
+    assert ["3 bar", repr(3e5), "kilogram / meter / second ** 2"] in fresh
