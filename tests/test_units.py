@@ -246,3 +246,50 @@ def test_the_cached_unit_registry_parses_every_spec_string_as_a_fresh_one(tmp_pa
     assert none == "None" and len(fresh) > 50
     assert first == fresh and again == fresh
     assert ["3 bar", repr(3e5), "kilogram / meter / second ** 2"] in fresh
+
+
+_CONVERT = """
+import json, sys
+from ehbench.core.units import to_si
+out = [repr(to_si(s, u)) for s, u in json.loads(sys.argv[1])]
+if sys.argv[2] == "bad":
+    try:
+        to_si("850 MPa", "m")
+    except ValueError as exc:
+        out.append(str(exc))
+print(json.dumps([out, "pint" in sys.modules]))
+"""
+_STRINGS = [("850 MPa", "Pa"), ("2.75 cm^3/(s*mA*MPa^0.5)", "m^3/(s*A*Pa^0.5)"),
+            ("0.5 cm^3/(s*MPa)", "m^3/(s*Pa)"), ("3 bar", "Pa"), ("750 1/s", "1/s")]  # fmt: skip
+
+
+def test_converted_strings_are_read_back_bitwise_without_pint(tmp_path):
+    """core.unit_cache: a second process reads the conversions of the first bit for bit
+    without importing pint (for its good strings; a bad one still gets pint's error, the
+    same as with caching off); a corrupted memo is ignored."""
+    import json
+    import os
+
+    from ehbench.core import unit_cache
+
+    root = Path(__file__).resolve().parents[1]
+
+    def convert(cache: str, bad: str = "bad") -> tuple[list, bool]:
+        env = dict(os.environ, EHBENCH_UNIT_CACHE=cache, PYTHONPATH=str(root))
+        args = [sys.executable, "-c", _CONVERT, json.dumps(_STRINGS), bad]
+        done = subprocess.run(args, env=env, capture_output=True, text=True, check=True)
+        return tuple(json.loads(done.stdout))
+
+    off, pint_used = convert("off")
+    assert pint_used and "has units of" in off[-1]
+    first, pint_used = convert(str(tmp_path))
+    assert first == off and pint_used
+    (memo,) = tmp_path.glob(f"pint-*/{unit_cache.MEMO_FILE}")
+    assert len(json.loads(memo.read_text())) == len(_STRINGS)
+    again, pint_used = convert(str(tmp_path))
+    assert again == off and pint_used  # the bad string needs pint for its message
+    good, pint_used = convert(str(tmp_path), bad="")
+    assert good == off[:-1] and not pint_used  # every string known: no pint at all
+    memo.write_text("{not json")
+    broken, _ = convert(str(tmp_path))
+    assert broken == off

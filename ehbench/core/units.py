@@ -10,11 +10,11 @@ parsing), never in the kernel.
 from __future__ import annotations
 
 import math
-import os
 import re
 from functools import lru_cache
-from pathlib import Path
 from typing import Any
+
+from ehbench.core import unit_cache
 
 #: A plain number in any float notation (no unit, no 'nan'/'inf', no '_' separators).
 _PLAIN = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
@@ -24,35 +24,15 @@ _PREFIXES = (("n", 1e-9), ("u", 1e-6), ("m", 1e-3), ("k", 1e3), ("M", 1e6), ("G"
 _LEADING = re.compile(r"([A-Za-z]+)(?:\^([23]))?([*/].*)?")
 
 
-#: where pint keeps its parsed unit definitions between processes: a folder, or "off"
-UNIT_CACHE_ENV = "EHBENCH_UNIT_CACHE"
-
-
-def unit_cache_folder() -> Path | None:
-    """The folder of pint's definition cache: ``pint-<version>`` (a pickle of one version is
-    never read by another) in ``$EHBENCH_UNIT_CACHE`` ("off" or empty: no cache), else in
-    ``ehbench`` of the user's cache directory."""
-    import pint
-
-    env = os.environ.get(UNIT_CACHE_ENV)
-    if env is not None and env.strip() in ("", "off"):
-        return None
-    if env is not None:
-        return Path(env) / f"pint-{pint.__version__}"
-    import platformdirs
-
-    return platformdirs.user_cache_path("ehbench", appauthor=False) / f"pint-{pint.__version__}"
-
-
 @lru_cache(maxsize=1)
 def registry() -> Any:
     """The shared (immutable after creation) unit registry: pint's default definitions,
     built at the first quantity string (pint is imported then, not before) from pint's
-    cache of their parsed form where one can be kept (:func:`unit_cache_folder`: 0.05 s
-    instead of 0.2 s); built from the text whenever the cache cannot be read or written."""
+    cache of their parsed form where one can be kept (:mod:`ehbench.core.unit_cache`: 0.05
+    s instead of 0.2 s); built from the text whenever the cache cannot be read or written."""
     import pint
 
-    folder = unit_cache_folder()
+    folder = unit_cache.folder()
     if folder is not None:
         try:
             folder.mkdir(parents=True, exist_ok=True)
@@ -106,7 +86,18 @@ def to_si(value: Any, unit: str) -> float:
 @lru_cache(maxsize=4096)
 def _quantity_si(value: str, unit: str) -> float:
     """A quantity string in ``unit`` [SI] (memoised: a spec's strings are parsed by pint once
-    per process, not once per case; an error is raised, and never cached, every time)."""
+    per process, not once per case, and not at all when an earlier process converted them:
+    :mod:`ehbench.core.unit_cache`; an error is raised, and never cached, every time)."""
+    known = unit_cache.recall(value, unit)
+    if known is not None:
+        return known
+    x = _pint_si(value, unit)
+    unit_cache.remember(value, unit, x)
+    return x
+
+
+def _pint_si(value: str, unit: str) -> float:
+    """A quantity string in ``unit`` [SI], by pint."""
     try:
         q = registry().Quantity(value)
     except Exception as exc:  # pint raises several unrelated types for bad strings
