@@ -7,6 +7,12 @@ joblib's reusable executor for the workers and gives each a warm-up task that do
 that (imports, then simulates a few samples of the study's base case, which loads the
 kernels), so that the workers get ready in parallel with the parent's expansion instead of
 after it. :func:`loky_stream` then reuses the same executor (same arguments: no restart).
+
+Where the platform has it (POSIX), the workers are forked from a fork server that has
+imported :mod:`ehbench.study.worker_preload` (the modules a chunk needs, numba's lowering
+registries loaded): the server pays those 0.8-0.9 s of CPU once, each worker forked from it
+almost nothing. ``EHBENCH_WORKER_START=loky`` starts each worker as a fresh interpreter
+instead (loky's own start method).
 """
 
 from __future__ import annotations
@@ -14,6 +20,8 @@ from __future__ import annotations
 import concurrent.futures
 import dataclasses
 import functools
+import multiprocessing
+import os
 import signal
 from collections.abc import Callable, Generator, Iterable
 from pathlib import Path
@@ -40,12 +48,28 @@ def _wait_cf(pending: list[Any], timeout: float) -> None:
     concurrent.futures.wait(pending, timeout=timeout, return_when="FIRST_COMPLETED")
 
 
+START_ENV = "EHBENCH_WORKER_START"  #: "forkserver" (the default where available) or "loky"
+PRELOAD = "ehbench.study.worker_preload"  #: what the fork server imports for its workers
+
+
+@functools.cache
+def _context() -> Any:
+    """The multiprocessing context of the workers: a fork server preloading PRELOAD, or
+    None (loky's own start method: a fresh interpreter per worker)."""
+    method = os.environ.get(START_ENV, "forkserver")
+    if method != "forkserver" or "forkserver" not in multiprocessing.get_all_start_methods():
+        return None
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload([PRELOAD])
+    return ctx
+
+
 def _executor(n_jobs: int) -> Any:
     from joblib.externals.loky import get_reusable_executor
 
     return get_reusable_executor(
         max_workers=n_jobs, timeout=EXECUTOR_TIMEOUT_S, initializer=_worker_init,
-        env=_ONE_THREAD,
+        env=_ONE_THREAD, context=_context(),
     )  # fmt: skip
 
 
