@@ -37,3 +37,26 @@ def test_the_start_method_can_be_loky(monkeypatch):
     monkeypatch.setenv(loky_stream.START_ENV, "forkserver")
     ctx = loky_stream._context.__wrapped__()
     assert ctx is None or ctx.get_start_method() == "forkserver"
+
+
+def test_a_script_without_a_main_guard_runs_on_two_workers(tmp_path):
+    """The workers do not run the parent's main module (as loky's own do not): a script
+    that starts a -j 2 study at its top level runs it once, not once more per worker."""
+    import subprocess
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = root / "experiments" / "smoke.yaml"
+    script = tmp_path / "unguarded.py"
+    script.write_text(
+        "from ehbench.study.runner import RunOptions, run_study\n"
+        "from ehbench.study.spec import load_spec\n"
+        f"s = run_study(load_spec({str(spec)!r}), {str(tmp_path / 'out.h5')!r}, "
+        "RunOptions(n_jobs=2, force=True))\n"
+        "print('ran', s.n_run, s.n_jobs)\n"
+    )
+    env = dict(os.environ, PYTHONPATH=str(root))
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          env=env, timeout=300)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split()[-3:] == ["ran", "5", "2"], done.stdout
