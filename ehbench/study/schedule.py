@@ -15,9 +15,10 @@ from ehbench.sim.case import Case
 #: sample], measured on the two-core development machine.
 COST_RK4_SUBSTEP = 0.35e-6
 COST_REFERENCE_SAMPLE = 1.0e-3
-#: What a pool of workers costs before its first case [s]: each worker imports numpy, scipy,
-#: numba and ehbench and loads the kernels from numba's cache, all in parallel (and while
-#: the parent expands the cases: :func:`ehbench.study.loky_stream.prestart`).
+#: What a pool of workers costs before its first case [s]: numpy, scipy, numba and ehbench
+#: imported and numba's registries loaded, once, by the workers' fork server (or by each
+#: worker with EHBENCH_WORKER_START=loky), then the kernels loaded from numba's cache; while
+#: the parent expands the cases (:func:`ehbench.study.loky_stream.prestart`).
 WORKER_START_S = 1.0
 TASK_S = 0.5  #: a task (chunk of cases) aims at no more than this kernel time [s]
 TASKS_PER_WORKER = 4  #: at least this many tasks per worker, for balance at the end
