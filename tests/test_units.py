@@ -177,3 +177,119 @@ def test_the_doc_table_matches_the_declarations():
 
 if __name__ == "__main__":
     print(plausible_table(sections()))
+
+
+def test_quantity_strings_are_memoised_with_the_same_value_and_errors_every_time():
+    """to_si caches a quantity string's SI value (a spec's strings are parsed once per
+    process): the cached value is bitwise pint's, and a bad string raises on every call."""
+    from ehbench.core import units
+
+    units._quantity_si.cache_clear()
+    fresh = units._quantity_si.__wrapped__("2.75 cm^3/(s*mA*MPa^0.5)", "m^3/(s*A*Pa^0.5)")
+    first = units.to_si("2.75 cm^3/(s*mA*MPa^0.5)", "m^3/(s*A*Pa^0.5)")
+    again = units.to_si("2.75 cm^3/(s*mA*MPa^0.5)", "m^3/(s*A*Pa^0.5)")
+    assert first == again == fresh and units._quantity_si.cache_info().hits == 1
+    for _ in range(2):
+        with pytest.raises(ValueError, match="has units of"):
+            units.to_si("850 MPa", "m")
+    assert units._quantity_si.cache_info().currsize == 1
+
+
+_PARSE_ALL = """
+import glob, json, sys, yaml
+from ehbench.core.units import registry
+def strings(node):
+    if isinstance(node, dict):
+        for v in node.values(): yield from strings(v)
+    elif isinstance(node, list):
+        for v in node: yield from strings(v)
+    elif isinstance(node, str) and any(c.isdigit() for c in node) and len(node) < 60:
+        yield node
+seen = set()
+for path in sorted(glob.glob("experiments/*.yaml") + glob.glob("tests/bad_inputs/*.yaml")):
+    try:
+        seen.update(strings(yaml.safe_load(open(path))))
+    except (yaml.YAMLError, UnicodeDecodeError):  # the bad inputs include broken files
+        pass
+out = []
+for s in sorted(seen) + ["1 psi", "3 bar", "2 gallon/minute", "5 lbf", "1e3 1/s"]:
+    try:
+        q = registry().Quantity(s).to_base_units()
+        out.append([s, repr(float(q.magnitude)), str(q.units)])
+    except Exception as exc:
+        out.append([s, type(exc).__name__])
+print(json.dumps([str(registry().cache_folder), out]))
+"""
+
+
+def test_the_cached_unit_registry_parses_every_spec_string_as_a_fresh_one(tmp_path):
+    """pint's definition cache (core.units.registry: built once, then loaded from it)
+    gives the same quantities, bit for bit, as a registry built from the text, for every
+    quantity-like string of experiments/ and tests/bad_inputs/ and a few foreign units."""
+    import json
+    import os
+
+    root = Path(__file__).resolve().parents[1]
+
+    def parse(cache: str) -> tuple[str, list]:
+        env = dict(os.environ, EHBENCH_UNIT_CACHE=cache, PYTHONPATH=str(root))
+        done = subprocess.run([sys.executable, "-c", _PARSE_ALL], cwd=root, env=env,
+                              capture_output=True, text=True, check=True)  # fmt: skip
+        folder, rows = json.loads(done.stdout)
+        return folder, rows
+
+    cache = tmp_path / "units"
+    built, first = parse(str(cache))  # builds the cache
+    assert Path(built).parent == cache and any(Path(built).glob("*.pickle"))
+    loaded, again = parse(str(cache))  # loads it
+    none, fresh = parse("off")
+    assert none == "None" and len(fresh) > 50
+    assert first == fresh and again == fresh
+    assert ["3 bar", repr(3e5), "kilogram / meter / second ** 2"] in fresh
+
+
+_CONVERT = """
+import json, sys
+from ehbench.core.units import to_si
+out = [repr(to_si(s, u)) for s, u in json.loads(sys.argv[1])]
+if sys.argv[2] == "bad":
+    try:
+        to_si("850 MPa", "m")
+    except ValueError as exc:
+        out.append(str(exc))
+print(json.dumps([out, "pint" in sys.modules]))
+"""
+_STRINGS = [("850 MPa", "Pa"), ("2.75 cm^3/(s*mA*MPa^0.5)", "m^3/(s*A*Pa^0.5)"),
+            ("0.5 cm^3/(s*MPa)", "m^3/(s*Pa)"), ("3 bar", "Pa"), ("750 1/s", "1/s")]  # fmt: skip
+
+
+def test_converted_strings_are_read_back_bitwise_without_pint(tmp_path):
+    """core.unit_cache: a second process reads the conversions of the first bit for bit
+    without importing pint (for its good strings; a bad one still gets pint's error, the
+    same as with caching off); a corrupted memo is ignored."""
+    import json
+    import os
+
+    from ehbench.core import unit_cache
+
+    root = Path(__file__).resolve().parents[1]
+
+    def convert(cache: str, bad: str = "bad") -> tuple[list, bool]:
+        env = dict(os.environ, EHBENCH_UNIT_CACHE=cache, PYTHONPATH=str(root))
+        args = [sys.executable, "-c", _CONVERT, json.dumps(_STRINGS), bad]
+        done = subprocess.run(args, env=env, capture_output=True, text=True, check=True)
+        return tuple(json.loads(done.stdout))
+
+    off, pint_used = convert("off")
+    assert pint_used and "has units of" in off[-1]
+    first, pint_used = convert(str(tmp_path))
+    assert first == off and pint_used
+    (memo,) = tmp_path.glob(f"pint-*/{unit_cache.MEMO_FILE}")
+    assert len(json.loads(memo.read_text())) == len(_STRINGS)
+    again, pint_used = convert(str(tmp_path))
+    assert again == off and pint_used  # the bad string needs pint for its message
+    good, pint_used = convert(str(tmp_path), bad="")
+    assert good == off[:-1] and not pint_used  # every string known: no pint at all
+    memo.write_text("{not json")
+    broken, _ = convert(str(tmp_path))
+    assert broken == off

@@ -14,7 +14,7 @@ import re
 from functools import lru_cache
 from typing import Any
 
-import pint
+from ehbench.core import unit_cache
 
 #: A plain number in any float notation (no unit, no 'nan'/'inf', no '_' separators).
 _PLAIN = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
@@ -25,8 +25,20 @@ _LEADING = re.compile(r"([A-Za-z]+)(?:\^([23]))?([*/].*)?")
 
 
 @lru_cache(maxsize=1)
-def registry() -> pint.UnitRegistry:
-    """The shared (immutable after creation) unit registry."""
+def registry() -> Any:
+    """The shared (immutable after creation) unit registry: pint's default definitions,
+    built at the first quantity string (pint is imported then, not before) from pint's
+    cache of their parsed form where one can be kept (:mod:`ehbench.core.unit_cache`: 0.05
+    s instead of 0.2 s); built from the text whenever the cache cannot be read or written."""
+    import pint
+
+    folder = unit_cache.folder()
+    if folder is not None:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            return pint.UnitRegistry(cache_folder=folder)
+        except Exception:  # unwritable, or a torn file of a concurrent writer
+            pass
     return pint.UnitRegistry()
 
 
@@ -68,10 +80,30 @@ def to_si(value: Any, unit: str) -> float:
     plain = plain_number(value)
     if plain is not None:
         return plain
+    return _quantity_si(value, unit)
+
+
+@lru_cache(maxsize=4096)
+def _quantity_si(value: str, unit: str) -> float:
+    """A quantity string in ``unit`` [SI] (memoised: a spec's strings are parsed by pint once
+    per process, not once per case, and not at all when an earlier process converted them:
+    :mod:`ehbench.core.unit_cache`; an error is raised, and never cached, every time)."""
+    known = unit_cache.recall(value, unit)
+    if known is not None:
+        return known
+    x = _pint_si(value, unit)
+    unit_cache.remember(value, unit, x)
+    return x
+
+
+def _pint_si(value: str, unit: str) -> float:
+    """A quantity string in ``unit`` [SI], by pint."""
     try:
         q = registry().Quantity(value)
     except Exception as exc:  # pint raises several unrelated types for bad strings
         raise ValueError(f"cannot read {value!r} as a quantity in [{unit or '-'}]") from exc
+    import pint  # imported by registry() above
+
     target = _unit(unit)
     if not isinstance(q, pint.Quantity):
         q = registry().Quantity(float(q), registry().dimensionless)
