@@ -7,8 +7,9 @@ pint at all (about 0.15 s more).
 
 Both live in ``pint-<stamp>`` of ``$EHBENCH_UNIT_CACHE`` (``off`` or empty: nothing kept,
 nothing read), else of ``ehbench`` in the user's cache directory; the stamp changes with
-pint's installed files (their modification times and sizes), so what one pint wrote is
-never read by another. Only successful conversions are memoised (an error is raised by
+pint's installed files (their modification times and sizes) and with the text of
+:mod:`ehbench.core.units` (the conversion the memo stands for), so what one pint, or one
+version of that conversion, wrote is never read by another. Only successful conversions are memoised (an error is raised by
 pint, in its own words, every time); a file that cannot be read or written is ignored.
 """
 
@@ -46,7 +47,8 @@ def folder() -> Path | None:
         )
     except OSError:
         return None
-    name = "pint-" + hashlib.sha256(f"{pkg}|{stamp}".encode()).hexdigest()[:12]
+    ours = hashlib.sha256(Path(__file__).with_name("units.py").read_bytes()).hexdigest()
+    name = "pint-" + hashlib.sha256(f"{pkg}|{stamp}|{ours}".encode()).hexdigest()[:12]
     if env is not None:
         return Path(env) / name
     import platformdirs
