@@ -197,6 +197,25 @@ def test_the_journal_of_a_killed_run_is_committed_first(tmp_path):
     assert _same(_metrics(out), _metrics(fresh))
 
 
+def test_a_kill_between_the_final_commit_and_the_journal_removal_loses_nothing(
+    tmp_path, monkeypatch
+):
+    """The final commit does not empty the journal (it is removed next): a run killed in
+    between leaves a journal of runs the file holds; the next run takes them again, the
+    same results, and runs nothing."""
+    spec = _spec(tmp_path)
+    out = tmp_path / "r.h5"
+    monkeypatch.setattr(Journal, "remove", lambda self: self.close())  # the kill
+    first = run_study(spec, out, RunOptions(n_jobs=1))
+    monkeypatch.undo()
+    assert pending_runs(out) == first.n_run == 3
+    before = _metrics(out)
+    s = run_study(spec, out, RunOptions(n_jobs=1))
+    assert (s.n_recovered, s.n_run) == (3, 0)
+    assert pending_runs(out) == 0 and not Journal.path_for(out).exists()
+    assert _same(_metrics(out), before)
+
+
 def test_periodic_commits_keep_the_file_readable_while_running(tmp_path):
     spec = _spec(tmp_path)
     out = tmp_path / "r.h5"

@@ -133,6 +133,11 @@ def run(
     """Run a study: every case not yet in the results file, in parallel (-j); resumable."""
     import signal
 
+    if backend == "loky" and jobs != 1:  # the workers' fork server starts while we read
+        from ehbench.study.loky_stream import start_server
+
+        start_server()
+
     from ehbench.console import RichProgress, print_summary
     from ehbench.store import TraceOptions
     from ehbench.store.layout import check_writable

@@ -9,8 +9,9 @@ Both live in ``pint-<stamp>`` of ``$EHBENCH_UNIT_CACHE`` (``off`` or empty: noth
 nothing read), else of ``ehbench`` in the user's cache directory; the stamp changes with
 pint's installed files (their modification times and sizes) and with the text of
 :mod:`ehbench.core.units` (the conversion the memo stands for), so what one pint, or one
-version of that conversion, wrote is never read by another. Only successful conversions are memoised (an error is raised by
-pint, in its own words, every time); a file that cannot be read or written is ignored.
+version of that conversion, wrote is never read by another. Only successful conversions
+are memoised (an error is raised by pint, in its own words, every time); a file that
+cannot be read or written is ignored.
 """
 
 from __future__ import annotations

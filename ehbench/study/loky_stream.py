@@ -64,6 +64,18 @@ def _context() -> Any:
     return ctx
 
 
+def start_server() -> None:
+    """Start the fork server now, if the workers come from one (:func:`_context`): its
+    preload (about 0.9 s of CPU on another core) then runs while this process reads and
+    expands the spec instead of after it. ``ehbench run`` calls it first thing when it may
+    use loky workers; if the run then stays in this process, the idle server exits with
+    it."""
+    if _context() is not None:
+        from multiprocessing import forkserver
+
+        forkserver.ensure_running()
+
+
 def _executor(n_jobs: int) -> Any:
     from joblib.externals.loky import get_reusable_executor
 

@@ -265,7 +265,7 @@ def _run(
             counts=dict(state.counts),
             verdicts=dict(state.verdicts),
         )
-        _commit(state)
+        _commit(state, final=True)
     finally:
         state.writer.abort()  # a no-op after the commit; else the half-built file goes
         state.journal.close()  # and the journal stays on disk for the next run to recover
@@ -354,7 +354,10 @@ def _take(state: _State, results: Sequence[RunResult], progress: Progress | None
     state.times["parent"] += time.perf_counter() - t
 
 
-def _commit(state: _State) -> None:
+def _commit(state: _State, final: bool = False) -> None:
+    """Put the next version of the file in place and empty the journal; the ``final``
+    commit leaves the journal as it is, for it is removed next (a crash in between leaves
+    records the file holds already: the next run commits them again, the same results)."""
     t = time.perf_counter()
     listings = state.listings
     n_unique = len({x.run_id for x in listings})
@@ -362,5 +365,6 @@ def _commit(state: _State) -> None:
     state.n_stored = state.writer.commit(root, state.sessions)
     # no fsync of the journal first: its records are in the file just made durable, and
     # reset() replaces it atomically by a header alone (see Journal.reset)
-    state.journal.reset()
+    if not final:
+        state.journal.reset()
     state.times["commit"] += time.perf_counter() - t
