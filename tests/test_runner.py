@@ -201,19 +201,21 @@ def test_a_kill_between_the_final_commit_and_the_journal_removal_loses_nothing(
     tmp_path, monkeypatch
 ):
     """The final commit does not empty the journal (it is removed next): a run killed in
-    between leaves a journal of runs the file holds; the next run takes them again, the
-    same results, and runs nothing."""
+    between leaves a journal of runs the file holds. The next run knows that session's final
+    commit (its last session, done) and drops the journal: nothing recovered or rerun, no
+    false interrupted session, the file untouched."""
     spec = _spec(tmp_path)
     out = tmp_path / "r.h5"
     monkeypatch.setattr(Journal, "remove", lambda self: self.close())  # the kill
     first = run_study(spec, out, RunOptions(n_jobs=1))
     monkeypatch.undo()
     assert pending_runs(out) == first.n_run == 3
-    before = _metrics(out)
+    before, sha = _metrics(out), _sha(out)
     s = run_study(spec, out, RunOptions(n_jobs=1))
-    assert (s.n_recovered, s.n_run) == (3, 0)
+    assert (s.n_recovered, s.n_run) == (0, 0)
     assert pending_runs(out) == 0 and not Journal.path_for(out).exists()
-    assert _same(_metrics(out), before)
+    assert [x["state"] for x in provenance(out)["sessions"]] == ["done"]
+    assert _sha(out) == sha and _same(_metrics(out), before)
 
 
 def test_periodic_commits_keep_the_file_readable_while_running(tmp_path):

@@ -53,7 +53,7 @@ def recover(
             f"{journal.header.get('spec_name')!r}; use --force"
         )
     n = len(journal.index)
-    if force or not n:
+    if force or not n or _committed(journal.header, info):
         journal.remove()
         return info, 0
     header = {**journal.header, "state": "interrupted"}
@@ -66,6 +66,20 @@ def recover(
         journal.close()
     journal.remove()
     return store.inspect_output(out), n
+
+
+def _committed(header: dict[str, Any], info: dict[str, Any] | None) -> bool:
+    """Whether the journal's session ended in a final commit already: the file's last
+    session is the journal's (same start, host and pid) and is done or interrupted, not
+    running (a periodic commit), so that every record of the journal is in the file. A kill
+    after that commit and before the journal's removal leaves such a journal; committing it
+    again would add a false interrupted session and write every run twice."""
+    sessions = info["sessions"] if info else []
+    if not sessions:
+        return False
+    last = sessions[-1]
+    same = all(last.get(k) == header.get(k) for k in ("started", "host", "pid"))
+    return same and last.get("state") in ("done", "interrupted")
 
 
 def reusable(info: dict[str, Any] | None) -> dict[str, str]:
