@@ -18,6 +18,7 @@ from ehbench.store import (
     TraceOptions,
     pending_runs,
     provenance,
+    read_run,
     read_table,
     read_trajectory,
 )
@@ -216,6 +217,34 @@ def test_a_kill_between_the_final_commit_and_the_journal_removal_loses_nothing(
     assert pending_runs(out) == 0 and not Journal.path_for(out).exists()
     assert [x["state"] for x in provenance(out)["sessions"]] == ["done"]
     assert _sha(out) == sha and _same(_metrics(out), before)
+
+
+@pytest.mark.parametrize("first", ["old handle", "new path"])
+def test_a_handle_held_open_across_a_commit_reads_its_own_version(tmp_path, first):
+    """What the store remembers of a file is keyed by the file a handle has open: a reader
+    (a notebook) holding the old version across a commit and a reader of the new one by
+    path each get their own version's runs, in either order (review M1)."""
+    out = tmp_path / "r.h5"
+    run_study(_spec(tmp_path), out, RunOptions(n_jobs=1))
+    old = h5py.File(out, "r")
+    try:
+        old_ids = {r.run_id for r in read_table(old)}
+        run_study(_spec(tmp_path, ["groups.ko.vary.controller.k_o=[600, 750]"]), out,
+                  RunOptions(n_jobs=1))  # fmt: skip
+        new_ids = {r.run_id for r in read_table(out)} - old_ids
+        assert len(new_ids) == 1
+        gone = old_ids - {r.run_id for r in read_table(out)}
+        for _ in range(2):
+            if first == "old handle":
+                assert all(read_run(old, rid)["status"] == "ok" for rid in old_ids)
+            for rid in new_ids:
+                assert read_run(out, rid)["status"] == "ok"
+                with pytest.raises(ResultsError, match="not in"):
+                    read_run(old, rid)
+            first = "old handle"
+        assert not gone or all(read_run(old, rid)["status"] == "ok" for rid in gone)
+    finally:
+        old.close()
 
 
 def test_periodic_commits_keep_the_file_readable_while_running(tmp_path):

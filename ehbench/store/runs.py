@@ -50,8 +50,10 @@ RUN_INFO_FIELDS = (
     ("traceback_len", "<i8"),
 )
 
-#: What was read of recently read files, by (path, device, inode, size, mtime): a committed
-#: file is replaced, never modified (a new inode), so the key names one version of it.
+#: What was read of recently read files, by (device, inode, size, mtime) of the file the
+#: handle has open (fstat of its descriptor, not stat of its name: a handle opened before a
+#: commit replaced the file still reads the old version): a committed file is replaced,
+#: never modified (a new inode), so the key names one version of it.
 _views: dict[tuple[Any, ...], dict[str, Any]] = {}
 _KEEP = 8  # files remembered at most
 
@@ -61,9 +63,9 @@ def _view(f: h5py.File) -> dict[str, Any]:
     key: tuple[Any, ...] | None = None
     if f.mode == "r":
         try:
-            st = os.stat(f.filename)
-            key = (f.filename, st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
-        except (OSError, TypeError):  # not a file on disk: not remembered
+            st = os.fstat(f.id.get_vfd_handle())
+            key = (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+        except (OSError, TypeError, ValueError):  # no descriptor (another driver): no memo
             key = None
     got = _views.get(key) if key is not None else None
     if got is None:
