@@ -1,7 +1,8 @@
 """How the loky workers start (ehbench.study.loky_stream): forked from a fork server that
-preloaded what a chunk needs (POSIX), or each a fresh interpreter with
-EHBENCH_WORKER_START=loky; the results are bitwise those of one process either way
-(tests/test_backends.py and tests/test_runner.py run -j 2 through the default)."""
+preloaded what a chunk needs when ``ehbench run`` owns the process (Linux), or each a fresh
+interpreter (a library call, or EHBENCH_WORKER_START=loky); the results are bitwise those
+of one process either way (tests/test_backends.py and tests/test_runner.py run -j 2 in
+process, loky's start; tests/test_cli_run.py through the command)."""
 
 from __future__ import annotations
 
@@ -23,7 +24,8 @@ def _origin() -> tuple[int, bool, str]:
 @pytest.mark.skipif(
     "forkserver" not in multiprocessing.get_all_start_methods(), reason="no fork server"
 )
-def test_workers_are_forked_from_a_preloaded_server():
+def test_workers_are_forked_from_a_preloaded_server(monkeypatch):
+    monkeypatch.setenv(loky_stream.START_ENV, "forkserver")
     assert loky_stream._context() is not None
     executor = loky_stream._executor(2)
     ppid, preloaded, omp = executor.submit(_origin).result(timeout=120)
@@ -31,12 +33,60 @@ def test_workers_are_forked_from_a_preloaded_server():
     assert preloaded and omp == "1"
 
 
-def test_the_start_method_can_be_loky(monkeypatch):
+def test_the_start_method(monkeypatch):
+    """Loky's own start for a library call, the fork server once the command owns the
+    process (Linux), either one by the environment."""
+    monkeypatch.delenv(loky_stream.START_ENV, raising=False)
+    monkeypatch.setitem(loky_stream._owned, "process", False)
+    assert loky_stream._context() is None
+    monkeypatch.setitem(loky_stream._owned, "process", True)
+    owned = loky_stream._context()
+    linux = sys.platform.startswith("linux")
+    has = "forkserver" in multiprocessing.get_all_start_methods()
+    assert (owned is not None) == (linux and has)
     monkeypatch.setenv(loky_stream.START_ENV, "loky")
-    assert loky_stream._context.__wrapped__() is None
+    assert loky_stream._context() is None
     monkeypatch.setenv(loky_stream.START_ENV, "forkserver")
-    ctx = loky_stream._context.__wrapped__()
-    assert ctx is None or ctx.get_start_method() == "forkserver"
+    monkeypatch.setitem(loky_stream._owned, "process", False)
+    ctx = loky_stream._context()
+    assert (ctx is not None) == has and (ctx is None or ctx.get_start_method() == "forkserver")
+
+
+USER_POOL = """
+import multiprocessing, sys
+def f(x):
+    return x + 1
+if __name__ == "__main__":
+    from ehbench.study.runner import RunOptions, run_study
+    from ehbench.study.spec import load_spec
+    run_study(load_spec(sys.argv[1]), sys.argv[2], RunOptions(n_jobs=2, force=True))
+    with multiprocessing.get_context("forkserver").Pool(1) as pool:  # the user's own pool
+        print(pool.map(f, [1]))
+"""
+
+
+@pytest.mark.skipif(
+    "forkserver" not in multiprocessing.get_all_start_methods(), reason="no fork server"
+)
+def test_a_library_run_leaves_the_processs_fork_server_alone(tmp_path):
+    """run_study -j 2 from a script does not set up multiprocessing's fork server (one per
+    process): the script's own forkserver pool then runs a function of its __main__ (with
+    ehbench's preload it could not find it, and hung)."""
+    import subprocess
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    script = tmp_path / "user.py"
+    script.write_text(USER_POOL)
+    env = {k: v for k, v in os.environ.items() if k != loky_stream.START_ENV}
+    env["PYTHONPATH"] = str(root)
+    done = subprocess.run(
+        [sys.executable, str(script), str(root / "experiments" / "smoke.yaml"),
+         str(tmp_path / "out.h5")],
+        capture_output=True, text=True, env=env, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip().splitlines()[-1] == "[2]"
 
 
 def test_a_script_without_a_main_guard_runs_on_two_workers(tmp_path):

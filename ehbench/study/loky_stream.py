@@ -8,11 +8,16 @@ that (imports, then simulates a few samples of the study's base case, which load
 kernels), so that the workers get ready in parallel with the parent's expansion instead of
 after it. :func:`loky_stream` then reuses the same executor (same arguments: no restart).
 
-Where the platform has it (POSIX), the workers are forked from a fork server that has
-imported :mod:`ehbench.study.worker_preload` (the modules a chunk needs, numba's lowering
-registries loaded): the server pays those 0.8-0.9 s of CPU once, each worker forked from it
-almost nothing. ``EHBENCH_WORKER_START=loky`` starts each worker as a fresh interpreter
-instead (loky's own start method).
+When ``ehbench run`` owns the process (:func:`start_server`) on Linux, the workers are
+forked from a fork server that has imported :mod:`ehbench.study.worker_preload` (the modules
+a chunk needs, numba's lowering registries loaded): the server pays those 0.8-0.9 s of CPU
+once, each worker forked from it almost nothing. multiprocessing has one fork server per
+process, and the preload (with its stub of the main-module fix-up) would reach any other
+forkserver pool of the process, so a library call (``run_study`` from a script or a
+notebook) keeps loky's own start method: each worker a fresh interpreter.
+``EHBENCH_WORKER_START=loky`` asks for loky's start in the command too, ``forkserver`` for
+the fork server anywhere (on another POSIX system, or in a script that starts no
+forkserver pool of its own).
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import functools
 import multiprocessing
 import os
 import signal
+import sys
 from collections.abc import Callable, Generator, Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -48,16 +54,19 @@ def _wait_cf(pending: list[Any], timeout: float) -> None:
     concurrent.futures.wait(pending, timeout=timeout, return_when="FIRST_COMPLETED")
 
 
-START_ENV = "EHBENCH_WORKER_START"  #: "forkserver" (the default where available) or "loky"
+START_ENV = "EHBENCH_WORKER_START"  #: "forkserver", "loky", or unset (see the module doc)
 PRELOAD = "ehbench.study.worker_preload"  #: what the fork server imports for its workers
+_owned = {"process": False}  # set by start_server: ehbench run owns this process
 
 
-@functools.cache
 def _context() -> Any:
     """The multiprocessing context of the workers: a fork server preloading PRELOAD, or
-    None (loky's own start method: a fresh interpreter per worker)."""
-    method = os.environ.get(START_ENV, "forkserver")
-    if method != "forkserver" or "forkserver" not in multiprocessing.get_all_start_methods():
+    None (loky's own start method: a fresh interpreter per worker); see the module doc."""
+    method = os.environ.get(START_ENV, "")
+    wanted = method == "forkserver" or (
+        method != "loky" and _owned["process"] and sys.platform.startswith("linux")
+    )
+    if not wanted or "forkserver" not in multiprocessing.get_all_start_methods():
         return None
     ctx = multiprocessing.get_context("forkserver")
     ctx.set_forkserver_preload([PRELOAD])
@@ -65,11 +74,12 @@ def _context() -> Any:
 
 
 def start_server() -> None:
-    """Start the fork server now, if the workers come from one (:func:`_context`): its
-    preload (about 0.9 s of CPU on another core) then runs while this process reads and
-    expands the spec instead of after it. ``ehbench run`` calls it first thing when it may
-    use loky workers; if the run then stays in this process, the idle server exits with
-    it."""
+    """Called by ``ehbench run`` first thing when it may use loky workers: the command owns
+    this process, so its workers may come from the fork server (:func:`_context`), which
+    starts now: its preload (about 0.9 s of CPU on another core) then runs while this
+    process reads and expands the spec instead of after it. If the run then stays in this
+    process, the idle server exits with it."""
+    _owned["process"] = True
     if _context() is not None:
         from multiprocessing import forkserver
 
