@@ -808,3 +808,33 @@ def test_space_of_replaced_runs_is_reclaimed_once_it_exceeds_the_runs_own(
     assert all(b - a > 0.9 * step for a, b in zip(grown, grown[1:], strict=False))
     assert kept[:3] == grown[:3]  # waste up to the runs' own size: copied as it is
     assert kept[3] < kept[2] and max(kept) == kept[2] and kept[-1] < grown[-1] / 2
+
+
+def test_the_waste_of_a_file_without_traces_is_counted_at_its_stored_size(tmp_path, smoke):
+    """With --traces none, /text is most of a run: its referenced part is estimated at the
+    compression /text has, as the trace columns are (review S2: raw lengths against the
+    compressed storage put a file's live runs at several times their stored size, so that
+    waste was reclaimed only at about ten times the live size). Two full replacements leave
+    about twice the live bytes unreferenced."""
+    from ehbench.store import write
+
+    spec, cases = smoke
+    opts = TraceOptions(mode="none")
+    results = {c.run_id: run_case(c.run_id, c.case, opts) for c in cases}
+    items = [_listing(c) for c in cases]
+    keep = frozenset(results)
+    out, _ = _write(tmp_path, spec, cases, opts=opts, results=results)
+    with h5py.File(out, "r") as f:
+        waste0, used0 = write._waste(f, set(keep))
+    for _ in range(2):
+        journal = Journal.create(out, {})
+        for r in results.values():
+            journal.append(r)
+        commit(out, items, journal, keep, _root(spec), [{}])
+        journal.remove()
+    with h5py.File(out, "r") as f:
+        waste, used = write._waste(f, set(keep))
+        stored = f["text"].id.get_storage_size()
+    assert abs(waste0) <= 0.05 * used0  # nothing replaced yet: all of /text is referenced
+    assert used == pytest.approx(stored / 3, rel=0.1)
+    assert waste == pytest.approx(2 * used, rel=0.1)

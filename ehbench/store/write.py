@@ -164,13 +164,17 @@ _RUN_OBJECTS = {1: (RUNS_V1,), 2: (RUN_INFO, TRACES, TEXT)}
 def _waste(f: h5py.File, keep: set[str]) -> tuple[float, float]:
     """(unreferenced, referenced) bytes of the trace datasets and /text of a format-2 file:
     those of the replaced and dropped runs, and those of the runs in ``keep``; a trace
-    column's stored size is estimated as its dataset's mean."""
+    column's and a text byte's stored (compressed) size are estimated as their dataset's
+    mean."""
     if RUN_INFO not in f:
         return 0.0, 0.0
     rows = f[RUN_INFO][()]
     rows = rows[np.isin(rows["run_id"].astype(str), list(keep))]
-    used = float(rows["case_len"].sum() + rows["traceback_len"].sum())
-    total = float(f[TEXT].id.get_storage_size() if TEXT in f else 0)
+    text = float(rows["case_len"].sum() + rows["traceback_len"].sum())  # uncompressed
+    total = used = 0.0
+    if TEXT in f:  # referenced text at the compression /text has on average
+        total = float(f[TEXT].id.get_storage_size())
+        used = total * text / max(1, f[TEXT].shape[0])
     for name, ds in f[TRACES].items() if TRACES in f else ():
         size, n = float(ds.id.get_storage_size()), int(ds.chunks[1])
         mine = rows[rows["traces"] == name.encode()]["n_stored"]
