@@ -17,6 +17,7 @@ cannot be read or written is ignored.
 from __future__ import annotations
 
 import atexit
+import functools
 import hashlib
 import importlib.util
 import json
@@ -33,8 +34,13 @@ _dirty = False
 
 
 def folder() -> Path | None:
-    """The cache folder of the installed pint, None when caching is off or pint is absent."""
-    env = os.environ.get(ENV)
+    """The cache folder of the installed pint, None when caching is off or pint is absent
+    (found once per process and value of the environment variable)."""
+    return _folder(os.environ.get(ENV))
+
+
+@functools.cache
+def _folder(env: str | None) -> Path | None:
     if env is not None and env.strip() in ("", "off"):
         return None
     spec = importlib.util.find_spec("pint")

@@ -79,8 +79,8 @@ def _view(f: h5py.File) -> dict[str, Any]:
 
 def version(f: h5py.File) -> int:
     """The file's layout: 1 (a group per run, ``/runs``) or 2 (tables, ``/run_info``), told
-    by its objects rather than by its ``format_version`` attribute (which says the same in
-    every file ehbench wrote, and which a damaged file may not have)."""
+    by its objects rather than by its ``format_version`` attribute (which, in a file ehbench
+    wrote, only restates them, and which a damaged file may not have)."""
     memo = _view(f)
     if "version" not in memo:
         memo["version"] = 1 if RUNS_V1 in f and RUN_INFO not in f else 2
@@ -231,9 +231,18 @@ def packed_trace(f: h5py.File, run_id: str, check: bool = True) -> PackedTrace |
     else:
         d, start = f[TRACES][as_str(got["traces"])], int(got["start"])
     chunk_len, n = int(d.chunks[1]), int(desc["n_stored"])
-    chunks = tuple(bytes(d.id.read_direct_chunk((0, start + j))[1]) for j in range(0, n, chunk_len))
+    chunks = tuple(_raw_chunk(d, start + j) for j in range(0, n, chunk_len))
     return PackedTrace(tuple(desc["channels"]), str(desc["dtype"]), n, chunk_len,
                        int(desc["step"]), chunks, str(desc.get("codec", "zlib")))  # fmt: skip
+
+
+def _raw_chunk(d: h5py.Dataset, at: int) -> bytes:
+    """A stored chunk's bytes, as its dataset's filters made them (ehbench writes every
+    chunk filtered; one stored with a filter skipped would be garbage in another dataset)."""
+    mask, data = d.id.read_direct_chunk((0, at))
+    if mask:
+        raise ResultsError(f"{d.name}: chunk at {at} stored with filter mask {mask}, not 0")
+    return bytes(data)
 
 
 def _has_traces(f: h5py.File, run_id: str) -> bool:
