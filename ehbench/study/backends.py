@@ -133,10 +133,14 @@ class DaskPool:
         return max(1, sum(self.client.nthreads().values()))
 
     def stream(
-        self, fn: Callable[..., Any], tasks: Iterable[tuple[Any, ...]]
+        self,
+        fn: Callable[..., Any],
+        tasks: Iterable[tuple[Any, ...]],
+        started: Callable[[Callable[[], None]], None] | None = None,
     ) -> Generator[Any, None, None]:
         """``fn(*task)`` for each task on the cluster, results as they finish (unordered),
-        at most two tasks per worker in flight. Closing the generator cancels the rest."""
+        at most two tasks per worker in flight (``started``: :func:`windowed`). Closing
+        the generator cancels the rest."""
         from distributed import wait
 
         def wait_any(pending: list[Any], timeout: float) -> None:
@@ -146,7 +150,7 @@ class DaskPool:
         client = self.client
         yield from windowed(
             lambda *task: client.submit(fn, *task, pure=False), wait_any, tasks,
-            2 * self.workers(),
+            2 * self.workers(), started,
         )  # fmt: skip
 
     def close(self) -> None:
@@ -216,11 +220,19 @@ def windowed(
     wait_any: Callable[[list[Any], float], None],
     tasks: Iterable[tuple[Any, ...]],
     window: int,
+    started: Callable[[Callable[[], None]], None] | None = None,
+    cancel: bool = True,
 ) -> Generator[Any, None, None]:
     """Results of ``submit(*task)`` futures as they finish, at most ``window`` in flight.
     ``wait_any(pending, timeout)`` returns when one is done or the timeout passed. A Ctrl-C
     is raised as KeyboardInterrupt between waits (:class:`Interrupts`); a task's exception
-    is raised at its result; closing the generator cancels the futures not yet done."""
+    is raised at its result; closing the generator cancels the futures not yet done
+    (unless not ``cancel``: the caller stops them otherwise).
+    ``started(check)``, if given, is called once, as soon as the first tasks are submitted
+    (the caller's work while they run: the rest of a study's expansion); ``check()``
+    raises the KeyboardInterrupt of a Ctrl-C that came meanwhile. An exception of
+    ``started`` ends the stream once the tasks in flight have ended (their results
+    dropped; nothing cancelled, the pool left as it was), unless a Ctrl-C comes first."""
     queue = iter(tasks)
     pending: list[Any] = []
     with Interrupts() as ctrl_c:
@@ -228,6 +240,17 @@ def windowed(
             while True:
                 ctrl_c.check()
                 pending.extend(submit(*t) for t in itertools.islice(queue, window - len(pending)))
+                if started is not None:
+                    call, started = started, None
+                    try:
+                        call(ctrl_c.check)
+                    except Exception:
+                        while pending:  # let them end: cancelling is the pool's stop
+                            ctrl_c.check()
+                            wait_any(pending, POLL_S)
+                            pending = [f for f in pending if not f.done()]
+                        raise
+                    continue  # the window again: tasks may have become known meanwhile
                 if not pending:
                     return
                 wait_any(pending, POLL_S)
@@ -237,7 +260,7 @@ def windowed(
                     ctrl_c.check()
                     yield f.result()
         finally:
-            for f in pending:
+            for f in pending if cancel else ():
                 f.cancel()
 
 

@@ -148,18 +148,35 @@ def prestart_for(spec: Spec, out: Path, options: RunOptions) -> None:
 
 
 def loky_stream(
-    fn: Callable[..., Any], tasks: Iterable[tuple[Any, ...]], n_jobs: int
+    fn: Callable[..., Any],
+    tasks: Iterable[tuple[Any, ...]],
+    n_jobs: int,
+    started: Callable[[Callable[[], None]], None] | None = None,
 ) -> Generator[Any, None, None]:
     """``fn(*task)`` on ``n_jobs`` loky worker processes of this machine (joblib's reusable
     executor, single-threaded BLAS, kept warm between runs), results as they finish, at
     most two tasks per worker in flight; ``tasks`` may be a lazy iterable (it is consumed
-    as the window opens). A stream closed early (Ctrl-C, --fail-fast, a dead worker) kills
-    the workers."""
+    as the window opens; ``started``: :func:`ehbench.study.backends.windowed`). A stream
+    closed early (Ctrl-C, --fail-fast, a dead worker) kills the workers."""
     executor = _executor(n_jobs)
     complete = False
+    if started is not None:
+        caller = started
+
+        def started(check: Callable[[], None]) -> None:
+            nonlocal complete
+            try:
+                caller(check)
+            except Exception:
+                complete = True  # windowed lets the tasks in flight end: the pool is intact
+                raise
+
     try:
         submit = functools.partial(executor.submit, fn)
-        yield from windowed(submit, _wait_cf, tasks, 2 * n_jobs)
+        # not cancelled by windowed: the shutdown below fails every pending future, and
+        # loky's manager thread dies of a future cancelled before it (InvalidStateError
+        # in flag_executor_shutting_down; the next run then hangs on the dead executor)
+        yield from windowed(submit, _wait_cf, tasks, 2 * n_jobs, started, cancel=False)
         complete = True
     finally:
         if not complete:

@@ -4,6 +4,7 @@ options, times) and the root attributes of the results file."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import importlib.metadata
 import json
@@ -50,8 +51,58 @@ def git(*args: str) -> str:
     return proc.stdout.strip() if proc.returncode == 0 else ""
 
 
+class GitState:
+    """The checkout's commit and whether it is dirty, asked of git in the background: the
+    two git processes start when this is made (at the start of a run) and are waited for
+    by :meth:`result` (when the session record is written), so their ~10 ms do not hold
+    up the run. '' and False without git or a checkout, as :func:`git`."""
+
+    ARGS = (("rev-parse", "HEAD"), ("status", "--porcelain", "--untracked-files=no"))
+
+    def __init__(self) -> None:
+        here = Path(__file__).resolve().parent
+        self._procs: list[subprocess.Popen | None] = []
+        self._result: tuple[str, bool] | None = None
+        for args in self.ARGS:
+            try:
+                proc = subprocess.Popen(
+                    ["git", "-C", str(here), *args], stdout=subprocess.PIPE,
+                    stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL, text=True,
+                )  # fmt: skip
+            except OSError:
+                proc = None
+            self._procs.append(proc)
+
+    def result(self) -> tuple[str, bool]:
+        """(commit, dirty) as ``git("rev-parse", "HEAD")`` and ``bool(git("status", ...))``."""
+        if self._result is None:
+            self._result = self._collect()
+        return self._result
+
+    def close(self) -> None:
+        """Wait for the git processes (a run that ends without a session record)."""
+        self.result()
+
+    def _collect(self) -> tuple[str, bool]:
+        outs = []
+        for proc in self._procs:
+            if proc is None:
+                outs.append("")
+                continue
+            try:
+                out, _ = proc.communicate(timeout=10)
+            except subprocess.SubprocessError:
+                proc.kill()
+                proc.communicate()
+                out = ""
+            outs.append(out.strip() if proc.returncode == 0 else "")
+        return outs[0], bool(outs[1])
+
+
+@functools.cache
 def version(name: str) -> str:
-    """The installed version of a distribution ('' if it is not installed)."""
+    """The installed version of a distribution ('' if it is not installed; looked up once
+    per process: the code running is the one imported then)."""
     try:
         return importlib.metadata.version(name)
     except importlib.metadata.PackageNotFoundError:
@@ -63,10 +114,14 @@ def spec_sha256(spec: Spec) -> str:
     return hashlib.sha256(spec.text.encode()).hexdigest()
 
 
-def session_info(spec: Spec, options: RunOptions, n_jobs: int, chunk: int) -> dict[str, Any]:
-    """Provenance of one invocation: versions, git commit, host, options, start time."""
+def session_info(
+    spec: Spec, options: RunOptions, n_jobs: int, chunk: int, git_state: GitState | None = None
+) -> dict[str, Any]:
+    """Provenance of one invocation: versions, git commit (``git_state``'s if given, asked
+    in the background since the run started), host, options, start time."""
     import h5py
 
+    commit, dirty = (git_state or GitState()).result()
     packages = {name: version(name) for name in PACKAGES}
     packages["hdf5"] = h5py.version.hdf5_version
     return {
@@ -74,8 +129,8 @@ def session_info(spec: Spec, options: RunOptions, n_jobs: int, chunk: int) -> di
         "finished": None,
         "state": "running",
         "ehbench_version": __version__,
-        "git_commit": git("rev-parse", "HEAD"),
-        "git_dirty": bool(git("status", "--porcelain", "--untracked-files=no")),
+        "git_commit": commit,
+        "git_dirty": dirty,
         "host": socket.gethostname(),
         "platform": platform.platform(),
         "pid": os.getpid(),

@@ -18,19 +18,20 @@ if TYPE_CHECKING:
 
 
 def check_output(out: Path, spec: Spec, force: bool) -> dict[str, Any] | None:
-    """The existing output's contents; refuse one from another spec unless --force."""
+    """The existing output's contents; refuse one from another spec unless --force
+    (which replaces it whatever it holds: not even read)."""
+    if force:
+        return None
     try:
         info = store.inspect_output(out)
     except ResultsError as exc:
-        if force:
-            return None
         raise ResultsError(f"{exc}; use --force to replace it") from None
-    if info is not None and info["spec_name"] != spec.name and not force:
+    if info is not None and info["spec_name"] != spec.name:
         raise ResultsError(
             f"{out}: made from spec {info['spec_name']!r}, not {spec.name!r}; "
             f"use --force to overwrite it or -o another file"
         )
-    return None if force else info
+    return info
 
 
 def current(info: dict[str, Any] | None) -> bool:

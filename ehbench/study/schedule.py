@@ -65,22 +65,35 @@ def resolve_chunk(requested: int, cases: Sequence[Case], n_jobs: int) -> int:
     for a pool at most 1/TASKS_PER_WORKER of a worker's share."""
     if requested > 0 or not cases:
         return max(1, requested)
-    per_case = max(sum(map(estimate_s, cases)) / len(cases), 1e-6)
-    by_time = max(1, int(TASK_S / per_case))
+    return chunk_for(requested, len(cases), sum(map(estimate_s, cases)) / len(cases), n_jobs)
+
+
+def chunk_for(requested: int, n_cases: int, per_case_s: float, n_jobs: int) -> int:
+    """:func:`resolve_chunk` of ``n_cases`` whose estimated kernel time is ``per_case_s``
+    on average (a run that dispatches before its expansion ends: the count known, the
+    times estimated from the cases expanded so far)."""
+    if requested > 0 or n_cases < 1:
+        return max(1, requested)
+    by_time = max(1, int(TASK_S / max(per_case_s, 1e-6)))
     if n_jobs == 1:
         return by_time  # in process: chunks only set how often progress and commits happen
-    return max(1, min(by_time, math.ceil(len(cases) / (TASKS_PER_WORKER * n_jobs))))
+    return max(1, min(by_time, math.ceil(n_cases / (TASKS_PER_WORKER * n_jobs))))
+
+
+def guided_size(left: int, largest: int, n_jobs: int, fixed: bool) -> int:
+    """The size of the next task with ``left`` cases to go (:func:`chunk_sizes`)."""
+    if fixed or n_jobs == 1:
+        return min(largest, left)
+    return min(largest, max(1, math.ceil(left / (2 * n_jobs))), left)
 
 
 def chunk_sizes(n: int, largest: int, n_jobs: int, fixed: bool) -> list[int]:
     """Sizes of the tasks for n cases. A pool gets guided sizes, each about the remaining
     work over 2 n_jobs (at most ``largest``), so that the last tasks are small and no worker
     waits long for another at the end; one job, or ``--chunk``, gets equal sizes."""
-    if fixed or n_jobs == 1:
-        return [min(largest, n - i) for i in range(0, n, largest)]
     sizes, left = [], n
     while left:
-        size = min(largest, max(1, math.ceil(left / (2 * n_jobs))), left)
+        size = guided_size(left, largest, n_jobs, fixed)
         sizes.append(size)
         left -= size
     return sizes
