@@ -21,7 +21,7 @@ from ehbench.cli._app import (
 
 #: ``-j 0`` uses the cores when the kernel time they save exceeds this start-up [s]
 #: (ehbench.study.schedule.WORKER_START_S; tests/test_cli_conventions.py keeps them equal)
-WORKER_START_HELP_S = 1.0
+WORKER_START_HELP_S = 0.5
 
 OutOpt = Annotated[Path | None, out_opt("Results file (.h5) [default: results/<spec name>.h5].")]
 JobsOpt = Annotated[

@@ -18,8 +18,11 @@ COST_REFERENCE_SAMPLE = 1.0e-3
 #: What a pool of workers costs before its first case [s]: numpy, scipy, numba and ehbench
 #: imported and numba's registries loaded, once, by the workers' fork server (or by each
 #: worker with EHBENCH_WORKER_START=loky), then the kernels loaded from numba's cache; while
-#: the parent expands the cases (:func:`ehbench.study.loky_stream.prestart`).
-WORKER_START_S = 1.0
+#: the parent expands the cases (:func:`ehbench.study.loky_stream.prestart`). Measured as
+#: the extra wall time of a cold ``ehbench run -j 2`` over ``-j 1`` on 10 one-second cases:
+#: 0.4-0.5 s (three pairs, load 0.4) and -0.06-0.3 s (three more, load 1.0) with the fork
+#: server; it was about 1 s with loky's own start.
+WORKER_START_S = 0.5
 TASK_S = 0.5  #: a task (chunk of cases) aims at no more than this kernel time [s]
 TASKS_PER_WORKER = 4  #: at least this many tasks per worker, for balance at the end
 
