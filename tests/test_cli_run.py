@@ -326,3 +326,36 @@ def test_trace_options_reach_the_file(tmp_path, flag):
             (d,) = f["traces"].values()
             assert d.dtype == (np.float32 if flag == "--float32" else np.float64)
             assert info["traces"]["step"] == (5 if "decimated" in flag else 1)
+
+
+REFERENCE_SPEC = """\
+name: ref
+rig: {preset: paper}
+controller: {kind: nlc, k_o: 750 1/s}
+reference: {kind: pulse, F0: 0 N, F1: 3 kN, t_on: 0.05 s, t_off: 0.2 s, T: 0.02 s}
+sim: {Ts: 1 ms, duration: 0.3 s, integrator: reference}
+groups:
+  ko:
+    vary: {controller.k_o: [600, 750]}
+"""
+
+
+def test_the_reference_integrator_gives_the_same_bits_on_one_and_two_jobs(tmp_path):
+    """scipy's Radau (LAPACK) gives other last bits in a process whose BLAS started with
+    several threads, even limited to one at run time; the command sets one thread before
+    numpy is imported, as the workers have: -j 1 and -j 2 agree bit for bit (they differed
+    in 25 metrics of these two runs before)."""
+    spec = tmp_path / "ref.yaml"
+    spec.write_text(REFERENCE_SPEC)
+    env = {k: v for k, v in os.environ.items() if not k.endswith("_NUM_THREADS")}
+    env["PYTHONPATH"] = str(Path(__file__).resolve().parents[1])
+    outs = []
+    for jobs in (1, 2):
+        out = tmp_path / f"j{jobs}.h5"
+        cmd = [sys.executable, "-m", "ehbench", "run", str(spec), "-o", str(out),
+               "-j", str(jobs), "-q"]  # fmt: skip
+        done = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+        assert done.returncode == 0, done.stderr[-2000:]
+        outs.append({r.run_id: np.array(list(r.metrics.values())) for r in read_table(out)})
+    assert outs[0].keys() == outs[1].keys() and len(outs[0]) == 2
+    assert all(np.array_equal(outs[0][k], outs[1][k], equal_nan=True) for k in outs[0])

@@ -13,6 +13,8 @@ Modules by command group: :mod:`~ehbench.cli._app` (the app, the shared options)
 points are ``ehbench.cli:app`` and ``ehbench.cli:main``; docs/cli.md lists the commands.
 """
 
+from ehbench.cli import _threads  # noqa: F401, I001 - first: before numpy is imported
+
 # importing the command modules registers their commands, in the order of --help
 from ehbench.cli import single, studies, results, diff, checks  # noqa: F401, I001
 from ehbench.cli._app import app, fail, main, reported

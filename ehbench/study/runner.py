@@ -120,7 +120,8 @@ def run_chunk(
     quiet: bool = False,
 ) -> list[RunResult]:
     """Run a chunk of (run_id, case) with one BLAS/OpenMP thread, so that a run gives the
-    same bits in this process, a loky worker and a dask worker; a loky worker
+    same bits in this process, a loky worker and a dask worker (for the reference
+    integrator also a BLAS started with one thread: ``ehbench.cli._threads``); a loky worker
     (``in_worker``) ignores Ctrl-C (the parent stops the pool). A worker (``in_worker`` or
     ``quiet``: dask) prints no compile notice: the parent says it once."""
     if in_worker or quiet:
