@@ -165,7 +165,7 @@ def loky_stream(
 ) -> Generator[Any, None, None]:
     """``fn(*task)`` on ``n_jobs`` loky worker processes of this machine (joblib's reusable
     executor, single-threaded BLAS, kept warm between runs), results as they finish, at
-    most two tasks per worker in flight; ``tasks`` may be a lazy iterable (it is consumed
+    most n_jobs + 1 tasks in flight; ``tasks`` may be a lazy iterable (it is consumed
     as the window opens; ``started``: :func:`ehbench.study.backends.windowed`). A stream
     closed early (Ctrl-C, --fail-fast, a dead worker) kills the workers."""
     executor = _executor(n_jobs)
@@ -186,7 +186,11 @@ def loky_stream(
         # not cancelled by windowed: the shutdown below fails every pending future, and
         # loky's manager thread dies of a future cancelled before it (InvalidStateError
         # in flag_executor_shutting_down; the next run then hangs on the dead executor)
-        yield from windowed(submit, _wait_cf, tasks, 2 * n_jobs, started, cancel=False)
+        # at most n_jobs + 1 in flight: loky's call queue holds 2 n_jobs + 1 items, the
+        # prestart's n_jobs warm-ups among them at first; a task beyond that waits in loky's
+        # queue of work ids, and a kill-shutdown then races loky's manager thread for it
+        # (KeyError in add_call_item_to_queue: a thread traceback after an early Ctrl-C)
+        yield from windowed(submit, _wait_cf, tasks, n_jobs + 1, started, cancel=False)
         complete = True
     finally:
         if not complete:
