@@ -33,6 +33,7 @@ from collections.abc import Callable, Generator, Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ehbench.core.threads import ONE_THREAD
 from ehbench.sim.case import Case
 from ehbench.study.backends import windowed
 
@@ -40,7 +41,6 @@ if TYPE_CHECKING:  # the spec side (pint, yaml)
     from ehbench.study.options import RunOptions
     from ehbench.study.spec import Spec
 
-_ONE_THREAD = {v: "1" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
 EXECUTOR_TIMEOUT_S = 300  #: idle loky workers exit after this long [s]
 WARMUP_SAMPLES = 20  #: samples of the base case a warm-up task simulates
 
@@ -91,7 +91,7 @@ def _executor(n_jobs: int) -> Any:
 
     return get_reusable_executor(
         max_workers=n_jobs, timeout=EXECUTOR_TIMEOUT_S, initializer=_worker_init,
-        env=_ONE_THREAD, context=_context(),
+        env=ONE_THREAD, context=_context(),
     )  # fmt: skip
 
 

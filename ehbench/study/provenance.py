@@ -39,23 +39,11 @@ ROOT_KEYS = (
 )
 
 
-def git(*args: str) -> str:
-    """Output of a git command in ehbench's checkout ('' without git or a checkout)."""
-    here = Path(__file__).resolve().parent
-    try:
-        proc = subprocess.run(
-            ["git", "-C", str(here), *args], capture_output=True, text=True, timeout=10, check=False
-        )
-    except (OSError, subprocess.SubprocessError):
-        return ""
-    return proc.stdout.strip() if proc.returncode == 0 else ""
-
-
 class GitState:
     """The checkout's commit and whether it is dirty, asked of git in the background: the
     two git processes start when this is made (at the start of a run) and are waited for
     by :meth:`result` (when the session record is written), so their ~10 ms do not hold
-    up the run. '' and False without git or a checkout, as :func:`git`."""
+    up the run. '' and False without git or a checkout."""
 
     ARGS = (("rev-parse", "HEAD"), ("status", "--porcelain", "--untracked-files=no"))
 
@@ -74,7 +62,8 @@ class GitState:
             self._procs.append(proc)
 
     def result(self) -> tuple[str, bool]:
-        """(commit, dirty) as ``git("rev-parse", "HEAD")`` and ``bool(git("status", ...))``."""
+        """(commit, dirty): ``git rev-parse HEAD``'s output and whether ``git status`` lists
+        a changed tracked file."""
         if self._result is None:
             self._result = self._collect()
         return self._result

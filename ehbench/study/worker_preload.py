@@ -13,10 +13,10 @@ needs no main module.
 """
 
 import multiprocessing.spawn
-import os
 
-for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ[_name] = "1"
+from ehbench.core.threads import one_thread
+
+one_thread()  # before numpy is imported (ehbench.core.threads)
 
 
 def _no_main(_: str) -> None:
