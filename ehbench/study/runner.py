@@ -356,6 +356,8 @@ def _results(
 ) -> Generator[list[RunResult], None, None]:
     """The stream of the tasks' results: in process, on loky workers, or on the cluster."""
     if pool is None:
+        if started is None:
+            return stream(tasks, options.traces, n_jobs)
         return stream(tasks, options.traces, n_jobs, started)
     dask_tasks = ((chunk, options.traces, False, True) for chunk in tasks)
     return pool.stream(run_chunk, dask_tasks, started)
