@@ -98,6 +98,59 @@ def kernel_ms_per_sim_s(spec_path: Path) -> float:
     return 1e3 * best / case.sim.duration
 
 
+PAIR_SIMS = 150  #: simulations of the base case per process in a trial of kernel_pair
+
+
+def _pair_worker(case: object, sims: int, barrier: object, out: object) -> None:
+    """In a forked process: ``sims`` simulations of ``case`` after the barrier; puts (start,
+    end) [perf_counter s, one clock for the machine]."""
+    from ehbench.sim.simulate import simulate
+
+    simulate(case)  # type: ignore[arg-type]
+    barrier.wait()  # type: ignore[attr-defined]
+    t0 = time.perf_counter()
+    for _ in range(sims):
+        simulate(case)  # type: ignore[arg-type]
+    out.put((t0, time.perf_counter()))  # type: ignore[attr-defined]
+
+
+def _pair_trial(case: object, n: int) -> float:
+    """Kernel throughput of ``n`` processes simulating at once [simulations per s]: n x
+    PAIR_SIMS over the span from the first start to the last end."""
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("fork")  # the kernels compiled here come along
+    barrier, out = ctx.Barrier(n), ctx.Queue()
+    procs = [ctx.Process(target=_pair_worker, args=(case, PAIR_SIMS, barrier, out))
+             for _ in range(n)]  # fmt: skip
+    for p in procs:
+        p.start()
+    spans = [out.get() for _ in procs]
+    for p in procs:
+        p.join()
+    return n * PAIR_SIMS / (max(e for _, e in spans) - min(s for s, _ in spans))
+
+
+def kernel_pair(spec_path: Path) -> dict[str, float]:
+    """What two cores give the kernel alone: the throughput of two processes simulating
+    the base case at once over that of one, alternated, best of 2 x REPEAT each (the
+    statistic of the speed-ups). No scheduler, store or parent in the way: the ceiling of
+    every -j2/-j1 ratio of kernel-bound work on this machine (2.0 on two free cores)."""
+    from ehbench.study.spec import load_spec
+
+    if "fork" not in __import__("multiprocessing").get_all_start_methods():
+        return {"pair_ratio": math.nan}
+    case = load_spec(spec_path).base
+    best = {1: 0.0, 2: 0.0}
+    ratios = []
+    for _ in range(2 * REPEAT):
+        one, two = _pair_trial(case, 1), _pair_trial(case, 2)
+        best[1], best[2] = max(best[1], one), max(best[2], two)
+        ratios.append(two / one)
+    ratios.sort()
+    return {"pair_ratio": best[2] / best[1], "pair_ratio_median": ratios[len(ratios) // 2]}
+
+
 def speedups(spec_path: Path, tmp: Path) -> dict[str, float]:
     """Cold and warm -j1 / -j2 walls, alternated, best of REPEAT each; the warm -j1 run's
     store overhead."""
@@ -200,6 +253,13 @@ def main() -> dict[str, float]:
     print(f"load average {fig['load_before']:.2f} on {os.cpu_count()} cpus; best of {REPEAT}")
     fig["kernel_ms_per_sim_s"] = kernel_ms_per_sim_s(spec_path)
     print(f"kernel: {fig['kernel_ms_per_sim_s']:.2f} ms per simulated second", flush=True)
+    fig.update(kernel_pair(spec_path))
+    print(
+        f"kernel alone in two processes at once: {fig['pair_ratio']:.2f}x the throughput of "
+        f"one (median {fig['pair_ratio_median']:.2f}x; 2.00x on two free cores): the ceiling "
+        "of every -j2/-j1 ratio below",
+        flush=True,
+    )
     fig.update(speedups(spec_path, tmp))
     fig["fixed_s"] = f = fixed_cost_s(bench_study.SPEC, "bench", tmp)
     fig["cold_ceiling"] = fig["cold_j1_s"] / (f + (fig["cold_j1_s"] - f) / 2)

@@ -838,3 +838,71 @@ def test_the_waste_of_a_file_without_traces_is_counted_at_its_stored_size(tmp_pa
     assert abs(waste0) <= 0.05 * used0  # nothing replaced yet: all of /text is referenced
     assert used == pytest.approx(stored / 3, rel=0.1)
     assert waste == pytest.approx(2 * used, rel=0.1)
+
+
+def _rowwise_table(path):
+    """read_table's records the plain way, row by row (each /index row joined with its
+    /metrics row by run id): the reference for the column-wise join of ehbench.store.read."""
+    with h5py.File(path, "r") as f:
+        index, metrics = f["index"][()], f["metrics"][()]
+        keys = json.loads(f.attrs["metric_keys"])
+    by_run = {r["run_id"].decode(): r for r in metrics}
+    out = []
+    for row in index:
+        m = by_run[row["run_id"].decode()]
+        out.append((row["run_id"].decode(), row["study"].decode(), int(row["position"]),
+                    row["label"].decode(), row["controller"].decode(), json.loads(row["params"]),
+                    json.loads(row["given"]), m["status"].decode(), m["message"].decode(),
+                    [float(m[k]) for k in keys], m["verdict"].decode()))  # fmt: skip
+    return out
+
+
+def test_read_table_joins_column_wise_as_row_by_row(tmp_path, smoke):
+    """Runs listed twice, an error run (NaN metrics, a non-ASCII message), a study filter:
+    the column-wise read gives what a row-by-row reading of the same tables gives."""
+    from ehbench.store import RunResult
+
+    spec, cases = smoke
+    results = {c.run_id: _result(c.run_id, float(j)) for j, c in enumerate(cases)}
+    bad = cases[1].run_id
+    nan = (math.nan,) * len(ALL_METRIC_KEYS)
+    results[bad] = RunResult(bad, "error", "ValueError: Δp < 0 at t = 0.1 s", nan, 0, 0, 1e-3,
+                             0.0, verdict="error")  # fmt: skip
+    listed = [*cases, cases[0]]  # case 0 listed twice, as a spec may
+    out, _ = _write(tmp_path, spec, listed, results=results)
+    got = [(r.run_id, r.study, r.position, r.label, r.controller, r.params, r.given, r.status,
+            r.message, list(r.metrics.values()), r.verdict) for r in read_table(out)]  # fmt: skip
+    want = _rowwise_table(out)
+    assert len(got) == len(want) == len(listed)
+    for g, w in zip(got, want, strict=True):
+        assert g[:9] == w[:9] and g[10] == w[10]
+        assert np.array_equal(g[9], w[9], equal_nan=True)
+    assert any(math.isnan(x) for x in got[1][9]) and got[1][8].startswith("ValueError: Δp")
+    study = cases[-1].study
+    assert [r.run_id for r in read_table(out, study)] == [w[0] for w in want if w[1] == study]
+
+
+def test_index_rows_made_as_runs_arrive_equal_those_of_one_commit(tmp_path, smoke):
+    """The Writer makes each /index row when its run is added; a file committed twice along
+    the way has the /index and /metrics bytes of a file committed once at the end."""
+    from ehbench.store import Writer
+
+    spec, cases = smoke
+    results = {c.run_id: _result(c.run_id, float(j)) for j, c in enumerate(cases)}
+    listings = [_listing(c) for c in [*cases, cases[0]]]
+    once, twice = tmp_path / "once.h5", tmp_path / "twice.h5"
+    w = Writer(once, listings, frozenset(), 0)
+    for c in cases:
+        w.add(results[c.run_id])
+    w.commit(_root(spec), [{}])
+    w = Writer(twice, listings, frozenset(), 0)
+    for j, c in enumerate(cases):
+        w.add(results[c.run_id])
+        if j in (0, len(cases) // 2):
+            w.commit(_root(spec), [{}])
+    w.commit(_root(spec), [{}])
+    with h5py.File(once, "r") as a, h5py.File(twice, "r") as b:
+        for name in ("index", "metrics"):
+            assert a[name].dtype == b[name].dtype
+            assert a[name][()].tobytes() == b[name][()].tobytes(), name
+        assert len(a["index"]) == len(listings)

@@ -119,29 +119,58 @@ def stale_runs(source: str | Path | h5py.File) -> list[RunRecord]:
     return _records(index, metrics, keys, None)
 
 
+def _strs(column: Any) -> list[str]:
+    """A string column of a table as str (fixed-length bytes, or h5py's str or bytes)."""
+    if column.dtype.kind == "S":
+        return [v.decode() for v in column.tolist()]
+    return [as_str(v) for v in column.tolist()]
+
+
+def _json_column(texts: list[str]) -> list[Any]:
+    """Each JSON text of a column decoded (one decode of them all as an array)."""
+    try:
+        values = json.loads(f"[{','.join(texts)}]")
+    except ValueError:
+        values = None
+    if values is None or len(values) != len(texts):
+        values = [json.loads(t) for t in texts]  # the bad one raises as it always did
+    return values
+
+
 def _records(index: Any, metrics: Any, keys: list[str], study: str | None) -> list[RunRecord]:
-    """RunRecords of the listing rows ``index`` joined with the ``metrics`` rows."""
-    by_run = {as_str(r["run_id"]): r for r in metrics}
-    has_verdict = "verdict" in (metrics.dtype.names or ())
+    """RunRecords of the listing rows ``index`` joined with the ``metrics`` rows (column by
+    column: a table of 1e4 runs is read in tens of milliseconds, not row by row)."""
+    names = metrics.dtype.names or ()
+    at = {rid: j for j, rid in enumerate(_strs(metrics["run_id"]))}
+    status, message = _strs(metrics["status"]), _strs(metrics["message"])
+    if "verdict" in names:
+        verdict = _strs(metrics["verdict"])
+    else:
+        verdict = [derived_verdict(s) for s in status]
+    values = list(zip(*(metrics[k].tolist() for k in keys), strict=True))
+    run_ids, studies_, labels, controllers, params, given = (
+        _strs(index[k]) for k in ("run_id", "study", "label", "controller", "params", "given")
+    )
+    rows = [i for i, s in enumerate(studies_) if study is None or s == study]
+    params = _json_column([params[i] for i in rows])
+    given = _json_column([given[i] for i in rows])
+    positions = index["position"].tolist()
     out = []
-    for row in index:
-        if study is not None and as_str(row["study"]) != study:
-            continue
-        m = by_run[as_str(row["run_id"])]
-        status = as_str(m["status"])
+    for n, i in enumerate(rows):
+        j = at[run_ids[i]]
         out.append(
             RunRecord(
-                as_str(row["run_id"]),
-                as_str(row["study"]),
-                int(row["position"]),
-                as_str(row["label"]),
-                as_str(row["controller"]),
-                json.loads(row["params"]),
-                json.loads(row["given"]),
-                status,
-                as_str(m["message"]),
-                {k: float(m[k]) for k in keys},
-                as_str(m["verdict"]) if has_verdict else derived_verdict(status),
+                run_ids[i],
+                studies_[i],
+                int(positions[i]),
+                labels[i],
+                controllers[i],
+                params[n],
+                given[n],
+                status[j],
+                message[j],
+                dict(zip(keys, values[j] if values else (), strict=True)),
+                verdict[j],
             )
         )
     return out

@@ -68,8 +68,13 @@ class Writer:
         self.tmp = beside(out, ".tmp", hidden=True)
         self.listings = listings
         self.listed: dict[str, Listing] = {}  # run_id -> its first listing
-        for item in listings:
+        self._where: dict[str, list[int]] = {}  # run_id -> its places in the listing
+        for j, item in enumerate(listings):
             self.listed.setdefault(item.run_id, item)
+            self._where.setdefault(item.run_id, []).append(j)
+        # the /index rows of the listing, made as their runs are added (while the workers
+        # run) rather than all at the commit that follows the last result
+        self._index_rows: list[tuple | None] = [None] * len(listings)
         self.keep = set(keep)
         self.session = session
         self.stale = {x.run_id: x for x in stale if x.run_id not in self.listed}  # salvage
@@ -115,10 +120,11 @@ class Writer:
             self._open()
         assert self._runs is not None
         self._runs.add(res, item.case_json, self.session)
+        for j in self._where.get(res.run_id, ()):
+            if self._index_rows[j] is None:
+                self._index_rows[j] = _listing_row(self.listings[j])
         if res.run_id not in self.listed and res.run_id not in self._rows:
-            i = item
-            self._stale.append((i.study, i.position, i.label, i.run_id, i.controller,
-                                json.dumps(i.params), json.dumps(i.given)))  # fmt: skip
+            self._stale.append(_listing_row(item))
         self._rows[res.run_id] = (res.status, res.message, res.metrics, result_verdict(res))
 
     def commit(self, root: dict[str, Any], sessions: list[dict[str, Any]]) -> int:
@@ -126,7 +132,7 @@ class Writer:
         runs (stale ones not counted)."""
         try:
             f = self._f if self._f is not None else self._open()
-            order = _write_tables(f, self.listings, self._rows, root, sessions)
+            order = _write_tables(f, self._listed_rows(), self._rows, root, sessions)
             assert self._runs is not None
             self._runs.finish(order)
             _write_stale(f, self._stale)
@@ -138,6 +144,18 @@ class Writer:
             raise
         self.keep = set(self._rows)
         return sum(1 for rid in self._rows if rid in self.listed)
+
+    def _listed_rows(self) -> list[tuple]:
+        """The /index rows (:func:`_listing_row`) of the listed cases whose runs the file
+        holds, in listing order."""
+        rows = self._index_rows
+        out = []
+        for j, item in enumerate(self.listings):
+            if item.run_id in self._rows:
+                if rows[j] is None:
+                    rows[j] = _listing_row(item)
+                out.append(rows[j])
+        return out
 
     def abort(self) -> None:
         """Drop the temporary file (a no-op after a commit)."""
@@ -245,14 +263,25 @@ def _old_listings(f: h5py.File) -> dict[str, list[tuple]]:
     return out
 
 
+def _listing_row(item: Listing) -> tuple:
+    """A listed case as a row of /index or /stale (the order of _LISTING_COLUMNS)."""
+    return (item.study, item.position, item.label, item.run_id, item.controller,
+            json.dumps(item.params), json.dumps(item.given))  # fmt: skip
+
+
+def _write_listing(f: h5py.File, name: str, rows: Sequence[tuple]) -> None:
+    """/index or /stale from rows of _LISTING_COLUMNS."""
+    kinds = dict(zip(_LISTING_COLUMNS, "sisssss", strict=True))
+    cols = {k: (kinds[k], [r[j] for r in rows]) for j, k in enumerate(_LISTING_COLUMNS)}
+    _table(f, name, cols)
+
+
 def _write_stale(f: h5py.File, rows: list[tuple]) -> None:
     """/stale: the listings of the kept runs that the spec no longer lists (none: no table)."""
     if STALE in f:
         del f[STALE]
     if rows:
-        kinds = dict(zip(_LISTING_COLUMNS, "sisssss", strict=True))
-        cols = {k: (kinds[k], [r[j] for r in rows]) for j, k in enumerate(_LISTING_COLUMNS)}
-        _table(f, STALE, cols)
+        _write_listing(f, STALE, rows)
 
 
 def _old_row(r: np.void) -> tuple[str, str, tuple[float, ...], str]:
@@ -265,12 +294,13 @@ def _old_row(r: np.void) -> tuple[str, str, tuple[float, ...], str]:
 
 def _write_tables(
     f: h5py.File,
-    listings: Sequence[Listing],
+    listed: Sequence[tuple],
     rows: dict[str, tuple],
     root: dict[str, Any],
     sessions: list[dict[str, Any]],
 ) -> list[str]:
-    """Root attributes, /provenance, /index (the listed runs) and /metrics (every run in
+    """Root attributes, /provenance, /index (``listed``: the :func:`_listing_row` of each
+    listed case whose run is in ``rows``, in listing order) and /metrics (every run in
     ``rows``, stale ones last); returns the run ids in the order of /metrics."""
     for name in ("provenance", "index", "metrics"):
         if name in f:
@@ -280,10 +310,10 @@ def _write_tables(
     f.attrs["metric_keys"] = json.dumps(list(ALL_METRIC_KEYS))
     text = np.bytes_(json.dumps(sessions).encode())
     f.create_dataset("provenance", data=text, track_times=False)
-    order = list(dict.fromkeys(item.run_id for item in listings if item.run_id in rows))
-    listed = set(order)
-    order += [rid for rid in rows if rid not in listed]  # stale runs, after the listed ones
-    _write_index(f, [item for item in listings if item.run_id in rows])
+    order = list(dict.fromkeys(row[3] for row in listed))
+    seen = set(order)
+    order += [rid for rid in rows if rid not in seen]  # stale runs, after the listed ones
+    _write_listing(f, "index", listed)
     _write_metrics(f, [(rid, *rows[rid]) for rid in order])
     f.attrs["format"], f.attrs["format_version"] = FORMAT, FORMAT_VERSION  # what is written
     return order
@@ -444,19 +474,6 @@ def _table(f: h5py.File, name: str, columns: dict[str, tuple[str, Any]]) -> None
     f.create_dataset(name, data=table, track_times=False)
 
 
-def _write_index(f: h5py.File, items: Sequence[Listing]) -> None:
-    cols = {
-        "study": ("s", [i.study for i in items]),
-        "position": ("i", [i.position for i in items]),
-        "label": ("s", [i.label for i in items]),
-        "run_id": ("s", [i.run_id for i in items]),
-        "controller": ("s", [i.controller for i in items]),
-        "params": ("s", [json.dumps(i.params) for i in items]),
-        "given": ("s", [json.dumps(i.given) for i in items]),
-    }
-    _table(f, "index", cols)
-
-
 def _write_metrics(f: h5py.File, rows: list[tuple]) -> None:
     cols = {
         "run_id": ("s", [r[0] for r in rows]),
@@ -464,6 +481,7 @@ def _write_metrics(f: h5py.File, rows: list[tuple]) -> None:
         "verdict": ("s", [r[4] for r in rows]),
         "message": ("s", [r[2] for r in rows]),
     }
+    values = np.array([r[3] for r in rows], dtype=np.float64).reshape(len(rows), -1)
     for j, key in enumerate(ALL_METRIC_KEYS):
-        cols[key] = ("f", [float(r[3][j]) for r in rows])
+        cols[key] = ("f", values[:, j])
     _table(f, "metrics", cols)
