@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -25,18 +26,39 @@ def fsync_path(path: Path) -> None:
         os.close(fd)
 
 
+def _fsync_into(path: Path, errors: list[BaseException]) -> None:
+    """:func:`fsync_path` in a thread: its error kept for the caller to raise."""
+    try:
+        fsync_path(path)
+    except BaseException as exc:  # noqa: BLE001 - raised again by the thread's owner
+        errors.append(exc)
+
+
 def put_in_place(tmp: Path, out: Path, record: bool | None = None) -> None:
     """Make the finished ``tmp`` durable and rename it over ``out``.
+
+    The checksum of a recorded file is computed and its sidecar staged while the file's
+    fsync runs (in a thread: the wait for the disk releases the GIL, and so does hashing);
+    the rename waits for both.
 
     ``record``: True records the checksum of the new file in ``out``'s sidecar (a commit),
     None does so if ``out`` has a sidecar already, False never (the journal)."""
     out = Path(out)
-    fsync_path(tmp)
     if record is None:
         record = checksum.sidecar_path(out).exists()
-    new = checksum.file_digest(tmp) if record else None
-    if new is not None:
-        checksum.stage(out, new)
+    if record:  # hashed (from the page cache) and staged while the file goes to the disk
+        flush = threading.Thread(target=_fsync_into, args=(tmp, errors := []))
+        flush.start()
+        try:
+            new = checksum.file_digest(tmp)
+            checksum.stage(out, new)
+        finally:
+            flush.join()
+        if errors:
+            raise errors[0]
+    else:
+        new = None
+        fsync_path(tmp)
     os.replace(tmp, out)
     fsync_path(out.parent)
     if new is not None:
