@@ -14,12 +14,18 @@ in one run, each beside its target. Printed, not asserted:
 - 10,000 Monte Carlo cases of ``bench_scale`` (0.3 s each), metrics only (``--traces
   none``), ``ehbench run -j 2`` in a fresh process: cases/s end to end and as % of twice the
   single-core ``evaluate`` throughput (target >= 90 %);
-- the ceilings these two ratios have on this machine, from the fixed cost of ``ehbench run``
-  (a fresh process running a one-case spec of the same base at ``-j 1``: interpreter,
-  imports, spec, numba cache load, one case, the file written): a ``-j 2`` whose workers
-  started for free and halved everything that grows with the cases would take F + (cold -j1
-  - F) / 2, so the cold ratio cannot exceed cold_j1 / that; and a Monte Carlo run that pays
-  F once cannot exceed N / (2k) / (F + N / (2k)) of twice the single-core throughput k;
+- what two cores give the kernel alone, P: the throughput of two forked processes
+  simulating the base case at once over that of one, alternated, best of 2 x REPEAT each (no
+  scheduler, store or parent process; 2.0 on two free cores; on a virtual machine whose two
+  vCPUs share a physical core, or a busy host, less): no -j 2 of kernel-bound work can beat
+  it, so P is the warm ratio's ceiling;
+- the ceilings of the cold ratio and the Monte Carlo share, from P and the fixed cost F of
+  ``ehbench run`` (a fresh process running a one-case spec of the same base at ``-j 1``:
+  interpreter, imports, spec, numba cache load, one case, the file written): a ``-j 2``
+  whose workers started for free and sped everything that grows with the cases up by P
+  would take F + (cold -j1 - F) / P, so the cold ratio cannot exceed cold_j1 / that; and a
+  Monte Carlo run that pays F once cannot exceed N / (P k) / (F + N / (P k)) x P / 2 of
+  twice the single-core throughput k (each ceiling is also printed for P = 2);
 - the parent's peak resident memory while the Monte Carlo spec's cases are expanded, at
   1e4 and 1e6 cases (a fresh process streams ``iter_expand``; for 1e6 the design is drawn
   whole and the first EXPAND_BUILT cases are built, the generator holding one at a time:
@@ -218,9 +224,20 @@ def monte_carlo(tmp: Path) -> dict[str, float]:
         "mc_pct": 100 * r["cases_per_s"] / (2 * k),
         "mc_runner_pct": 100 * r["runner_cases_per_s"] / (2 * k),
         "mc_peak_parent_MB": r["peak_parent_MB"],
-        "mc_fixed_s": (f := fixed_cost_s(spec_path.read_text(), "scale", tmp)),
-        "mc_ceiling_pct": 100 * (n2k := MC_CASES / (2 * k)) / (f + n2k),
+        "mc_fixed_s": fixed_cost_s(spec_path.read_text(), "scale", tmp),
     }
+
+
+def _mc_ceiling(fixed: float, n: int, k: float, pair: float) -> float:
+    """The Monte Carlo share's ceiling [%]: n cases at pair x k per s after a fixed cost,
+    as % of 2 k."""
+    return 100 * n / (2 * k * (fixed + n / (pair * k)))
+
+
+def _cold_ceiling(cold_j1: float, fixed: float, pair: float) -> float:
+    """The cold ratio's ceiling: workers free, everything past the fixed cost sped up by
+    ``pair``."""
+    return cold_j1 / (fixed + (cold_j1 - fixed) / pair)
 
 
 def expansion_memory(tmp: Path) -> dict[str, float]:
@@ -254,21 +271,25 @@ def main() -> dict[str, float]:
     fig["kernel_ms_per_sim_s"] = kernel_ms_per_sim_s(spec_path)
     print(f"kernel: {fig['kernel_ms_per_sim_s']:.2f} ms per simulated second", flush=True)
     fig.update(kernel_pair(spec_path))
+    pair = fig["pair_ratio"]
     print(
-        f"kernel alone in two processes at once: {fig['pair_ratio']:.2f}x the throughput of "
-        f"one (median {fig['pair_ratio_median']:.2f}x; 2.00x on two free cores): the ceiling "
-        "of every -j2/-j1 ratio below",
+        f"kernel alone in two processes at once: {pair:.2f}x the throughput of one (median "
+        f"{fig['pair_ratio_median']:.2f}x; 2.00x on two free cores): P, the ceiling of the "
+        "-j2/-j1 ratios below",
         flush=True,
     )
     fig.update(speedups(spec_path, tmp))
     fig["fixed_s"] = f = fixed_cost_s(bench_study.SPEC, "bench", tmp)
-    fig["cold_ceiling"] = fig["cold_j1_s"] / (f + (fig["cold_j1_s"] - f) / 2)
+    fig["cold_ceiling"] = _cold_ceiling(fig["cold_j1_s"], f, pair)
+    fig["cold_ceiling_free"] = _cold_ceiling(fig["cold_j1_s"], f, 2.0)
+    fig["warm_ceiling"] = pair
     print(
         f"-j2/-j1 on 200 cases, cold: {fig['cold_speedup']:.2f}x ({fig['cold_j1_s']:.2f} s / "
         f"{fig['cold_j2_s']:.2f} s; target >= {t['cold']}x; ceiling {fig['cold_ceiling']:.2f}x "
-        f"from the {fig['fixed_s']:.2f} s fixed cost of a one-case run)\n"
+        f"from P and the {fig['fixed_s']:.2f} s fixed cost of a one-case run, "
+        f"{fig['cold_ceiling_free']:.2f}x at P = 2)\n"
         f"-j2/-j1 on 200 cases, warm: {fig['warm_speedup']:.2f}x ({fig['warm_j1_s']:.2f} s / "
-        f"{fig['warm_j2_s']:.2f} s; target >= {t['warm']}x)\n"
+        f"{fig['warm_j2_s']:.2f} s; target >= {t['warm']}x; ceiling P = {pair:.2f}x)\n"
         f"store overhead, -j1, traces kept (defaults): {fig['store_pct']:.1f} % of the kernel "
         f"time (compression {fig['pack_pct']:.1f} %, journal + HDF5 writes "
         f"{fig['parent_pct']:.1f} %, commits {fig['commit_pct']:.1f} %; target <= "
@@ -276,12 +297,15 @@ def main() -> dict[str, float]:
         flush=True,
     )
     fig.update(monte_carlo(tmp))
+    k, fmc = fig["mc_kernel_cases_per_s"], fig["mc_fixed_s"]
+    fig["mc_ceiling_pct"] = _mc_ceiling(fmc, MC_CASES, k, pair)
+    fig["mc_ceiling_free_pct"] = _mc_ceiling(fmc, MC_CASES, k, 2.0)
     print(
         f"10k Monte Carlo, metrics only, -j2 end to end: {fig['mc_cases_per_s']:.0f} cases/s "
-        f"= {fig['mc_pct']:.0f} % of 2 x {fig['mc_kernel_cases_per_s']:.0f} (single core; "
-        f"runner's own wall {fig['mc_runner_pct']:.0f} %; target >= {t['mc_pct']:g} %; ceiling "
-        f"{fig['mc_ceiling_pct']:.0f} % from the {fig['mc_fixed_s']:.2f} s fixed cost of a "
-        f"one-case run)",
+        f"= {fig['mc_pct']:.0f} % of 2 x {k:.0f} (single core; runner's own wall "
+        f"{fig['mc_runner_pct']:.0f} %; target >= {t['mc_pct']:g} %; ceiling "
+        f"{fig['mc_ceiling_pct']:.0f} % from P and the {fmc:.2f} s fixed cost of a one-case "
+        f"run, {fig['mc_ceiling_free_pct']:.0f} % at P = 2)",
         flush=True,
     )
     fig.update(expansion_memory(tmp))
