@@ -906,3 +906,15 @@ def test_index_rows_made_as_runs_arrive_equal_those_of_one_commit(tmp_path, smok
             assert a[name].dtype == b[name].dtype
             assert a[name][()].tobytes() == b[name][()].tobytes(), name
         assert len(a["index"]) == len(listings)
+
+
+def test_a_commit_of_no_runs_writes_empty_tables(tmp_path, smoke):
+    """A run that stored nothing (every task failed before a result) still commits a
+    readable file: /index and /metrics with no rows."""
+    spec, cases = smoke
+    out = tmp_path / "none.h5"
+    assert commit(out, [_listing(c) for c in cases], None, frozenset(), _root(spec), [{}]) == 0
+    assert read_table(out) == []
+    with h5py.File(out, "r") as f:
+        assert len(f["index"]) == 0 and len(f["metrics"]) == 0
+        assert set(ALL_METRIC_KEYS) <= set(f["metrics"].dtype.names)

@@ -481,7 +481,9 @@ def _write_metrics(f: h5py.File, rows: list[tuple]) -> None:
         "verdict": ("s", [r[4] for r in rows]),
         "message": ("s", [r[2] for r in rows]),
     }
-    values = np.array([r[3] for r in rows], dtype=np.float64).reshape(len(rows), -1)
+    values = np.array([r[3] for r in rows], dtype=np.float64).reshape(
+        len(rows), len(ALL_METRIC_KEYS)
+    )
     for j, key in enumerate(ALL_METRIC_KEYS):
         cols[key] = ("f", values[:, j])
     _table(f, "metrics", cols)
