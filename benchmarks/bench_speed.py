@@ -18,7 +18,9 @@ in one run, each beside its target. Printed, not asserted:
   simulating the base case at once over that of one, alternated, best of 2 x REPEAT each (no
   scheduler, store or parent process; 2.0 on two free cores; on a virtual machine whose two
   vCPUs share a physical core, or a busy host, less): no -j 2 of kernel-bound work can beat
-  it, so P is the warm ratio's ceiling;
+  it; the warm ratio's ceiling is warm_j1 / (C2 + (warm_j1 - C1) / P), everything of the
+  -j 1 run but its final commit C1 sped up by P and the -j 2 run's final commit C2 (after
+  its last result, both workers idle) added;
 - the ceilings of the cold ratio and the Monte Carlo share, from P and the fixed cost F of
   ``ehbench run`` (a fresh process running a one-case spec of the same base at ``-j 1``:
   interpreter, imports, spec, numba cache load, one case, the file written): a ``-j 2``
@@ -183,6 +185,7 @@ def speedups(spec_path: Path, tmp: Path) -> dict[str, float]:
     return {
         "cold_j1_s": cold[1], "cold_j2_s": cold[2], "cold_speedup": cold[1] / cold[2],
         "warm_j1_s": warm[1][0], "warm_j2_s": warm[2][0], "warm_speedup": warm[1][0] / warm[2][0],
+        "warm_j1_commit_s": s1.commit_s, "warm_j2_commit_s": warm[2][1].commit_s,  # type: ignore[attr-defined]
         "store_pct": 100 * store / s1.kernel_s,  # type: ignore[attr-defined]
         "pack_pct": 100 * s1.pack_s / s1.kernel_s,  # type: ignore[attr-defined]
         "parent_pct": 100 * s1.parent_s / s1.kernel_s,  # type: ignore[attr-defined]
@@ -234,6 +237,14 @@ def _mc_ceiling(fixed: float, n: int, k: float, pair: float) -> float:
     return 100 * n / (2 * k * (fixed + n / (pair * k)))
 
 
+def _warm_ceiling(fig: dict[str, float], pair: float) -> float:
+    """The warm ratio's ceiling: everything of the -j 1 run but its final commit sped up by
+    ``pair``, the -j 2 run's own final commit (after its last result: both workers idle)
+    added."""
+    j1, c1, c2 = fig["warm_j1_s"], fig["warm_j1_commit_s"], fig["warm_j2_commit_s"]
+    return j1 / (c2 + (j1 - c1) / pair)
+
+
 def _cold_ceiling(cold_j1: float, fixed: float, pair: float) -> float:
     """The cold ratio's ceiling: workers free, everything past the fixed cost sped up by
     ``pair``."""
@@ -282,14 +293,15 @@ def main() -> dict[str, float]:
     fig["fixed_s"] = f = fixed_cost_s(bench_study.SPEC, "bench", tmp)
     fig["cold_ceiling"] = _cold_ceiling(fig["cold_j1_s"], f, pair)
     fig["cold_ceiling_free"] = _cold_ceiling(fig["cold_j1_s"], f, 2.0)
-    fig["warm_ceiling"] = pair
+    fig["warm_ceiling"] = _warm_ceiling(fig, pair)
     print(
         f"-j2/-j1 on 200 cases, cold: {fig['cold_speedup']:.2f}x ({fig['cold_j1_s']:.2f} s / "
         f"{fig['cold_j2_s']:.2f} s; target >= {t['cold']}x; ceiling {fig['cold_ceiling']:.2f}x "
         f"from P and the {fig['fixed_s']:.2f} s fixed cost of a one-case run, "
         f"{fig['cold_ceiling_free']:.2f}x at P = 2)\n"
         f"-j2/-j1 on 200 cases, warm: {fig['warm_speedup']:.2f}x ({fig['warm_j1_s']:.2f} s / "
-        f"{fig['warm_j2_s']:.2f} s; target >= {t['warm']}x; ceiling P = {pair:.2f}x)\n"
+        f"{fig['warm_j2_s']:.2f} s; target >= {t['warm']}x; ceiling {fig['warm_ceiling']:.2f}x "
+        f"from P and the final commits, {fig['warm_j2_commit_s'] * 1e3:.0f} ms at -j 2)\n"
         f"store overhead, -j1, traces kept (defaults): {fig['store_pct']:.1f} % of the kernel "
         f"time (compression {fig['pack_pct']:.1f} %, journal + HDF5 writes "
         f"{fig['parent_pct']:.1f} %, commits {fig['commit_pct']:.1f} %; target <= "
