@@ -110,3 +110,26 @@ def test_a_script_without_a_main_guard_runs_on_two_workers(tmp_path):
                           env=env, timeout=300)  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert done.stdout.split()[-3:] == ["ran", "5", "2"], done.stdout
+
+
+def test_a_kill_with_tasks_loky_has_not_queued_leaves_no_thread_traceback(monkeypatch):
+    """loky's manager thread, on a kill-shutdown, drops the pending work items and then
+    looks up the work ids still in its queue among them: a KeyError in the thread (a
+    traceback at exit, as after an early Ctrl-C). With more tasks submitted than its call
+    queue holds, ids are certainly waiting; loky_stream.kill takes them out first."""
+    import threading
+    import time
+
+    from joblib.externals.loky import ProcessPoolExecutor
+
+    errors: list[BaseException] = []
+    monkeypatch.setattr(threading, "excepthook", lambda args: errors.append(args.exc_value))
+    executor = ProcessPoolExecutor(max_workers=2)
+    executor.submit(time.sleep, 0.01).result()  # the workers are up
+    futures = [executor.submit(time.sleep, 0.3) for _ in range(20)]
+    time.sleep(0.05)
+    assert not executor._work_ids.empty()  # the race's condition holds: ids not yet moved
+    loky_stream.kill(executor)
+    time.sleep(0.1)  # the manager thread has ended (joined by the shutdown) or raised
+    assert errors == []
+    assert all(f.done() for f in futures)

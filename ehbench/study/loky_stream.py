@@ -27,6 +27,7 @@ import dataclasses
 import functools
 import multiprocessing
 import os
+import queue
 import signal
 import sys
 from collections.abc import Callable, Generator, Iterable
@@ -157,6 +158,24 @@ def prestart_for(spec: Spec, out: Path, options: RunOptions) -> None:
     prestart(jobs_for(options.n_jobs, n, n * estimate_s(spec.base)), spec.base)
 
 
+def kill(executor: Any) -> None:
+    """Stop a loky executor now: the workers killed, every future not done failed.
+
+    loky 3.x's manager thread, on a kill-shutdown, drops every pending work item and then
+    moves the work ids still in its queue into the call queue, looking each one up among
+    the items it has just dropped: a KeyError, printed as a thread traceback at exit,
+    whenever a task was submitted but not yet moved (the instant after a submit, or any
+    time the call queue is full). Those ids are taken out of its queue first; their futures
+    are failed by the shutdown like the others."""
+    ids = getattr(executor, "_work_ids", None)
+    while ids is not None:
+        try:
+            ids.get(block=False)
+        except queue.Empty:
+            break
+    executor.shutdown(wait=True, kill_workers=True)
+
+
 def loky_stream(
     fn: Callable[..., Any],
     tasks: Iterable[tuple[Any, ...]],
@@ -186,12 +205,11 @@ def loky_stream(
         # not cancelled by windowed: the shutdown below fails every pending future, and
         # loky's manager thread dies of a future cancelled before it (InvalidStateError
         # in flag_executor_shutting_down; the next run then hangs on the dead executor)
-        # at most n_jobs + 1 in flight: loky's call queue holds 2 n_jobs + 1 items, the
-        # prestart's n_jobs warm-ups among them at first; a task beyond that waits in loky's
-        # queue of work ids, and a kill-shutdown then races loky's manager thread for it
-        # (KeyError in add_call_item_to_queue: a thread traceback after an early Ctrl-C)
+        # at most n_jobs + 1 in flight: one task waiting per worker is enough (loky's call
+        # queue holds 2 n_jobs + 1 items, the prestart's n_jobs warm-ups among them at
+        # first); a kill-shutdown with tasks not yet moved into it is made safe by kill()
         yield from windowed(submit, _wait_cf, tasks, n_jobs + 1, started, cancel=False)
         complete = True
     finally:
         if not complete:
-            executor.shutdown(wait=True, kill_workers=True)
+            kill(executor)
