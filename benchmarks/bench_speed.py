@@ -21,6 +21,10 @@ in one run, each beside its target. Printed, not asserted:
   it; the warm ratio's ceiling is warm_j1 / (C2 + (warm_j1 - C1) / P), everything of the
   -j 1 run but its final commit C1 sped up by P and the -j 2 run's final commit C2 (after
   its last result, both workers idle) added;
+- the scheduler alone: the 200 cases' chunks (the runner's sizes) in this process and on
+  two loky workers through ``loky_stream`` (the runner's window), nothing expanded,
+  journalled or stored, alternated, best of REPEAT each: what is left of P once tasks go
+  to worker processes and back (the warm ratio cannot beat it by much: the store only adds);
 - the ceilings of the cold ratio and the Monte Carlo share, from P and the fixed cost F of
   ``ehbench run`` (a fresh process running a one-case spec of the same base at ``-j 1``:
   interpreter, imports, spec, numba cache load, one case, the file written): a ``-j 2``
@@ -159,6 +163,35 @@ def kernel_pair(spec_path: Path) -> dict[str, float]:
     return {"pair_ratio": best[2] / best[1], "pair_ratio_median": ratios[len(ratios) // 2]}
 
 
+def scheduler_alone(spec: object) -> dict[str, float]:
+    """The 200 cases' chunks (the runner's sizes for -j 2) in this process and on two loky
+    workers (``loky_stream``: the runner's window), nothing expanded, journalled or stored:
+    what the scheduler alone gets from two cores, alternated, best of REPEAT each."""
+    from ehbench.store import TraceOptions
+    from ehbench.study.groups import expand
+    from ehbench.study.loky_stream import loky_stream
+    from ehbench.study.runner import run_chunk
+    from ehbench.study.schedule import chunk_sizes, resolve_chunk, split
+
+    items = [(c.run_id, c.case) for c in expand(spec)]  # type: ignore[arg-type]
+    largest = resolve_chunk(0, [c for _, c in items], 2)
+    chunks = split(items, chunk_sizes(len(items), largest, 2, False))
+    traces = TraceOptions()
+    best = {1: math.inf, 2: math.inf}
+    for _ in loky_stream(run_chunk, ((c, traces, True) for c in chunks[:2]), 2):
+        pass  # the workers started and loaded
+    for _ in range(REPEAT):
+        t0 = time.perf_counter()
+        for chunk in chunks:
+            run_chunk(chunk, traces)
+        best[1] = min(best[1], time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        for _ in loky_stream(run_chunk, ((c, traces, True) for c in chunks), 2):
+            pass
+        best[2] = min(best[2], time.perf_counter() - t0)
+    return {"bare_j1_s": best[1], "bare_j2_s": best[2], "bare_speedup": best[1] / best[2]}
+
+
 def speedups(spec_path: Path, tmp: Path) -> dict[str, float]:
     """Cold and warm -j1 / -j2 walls, alternated, best of REPEAT each; the warm -j1 run's
     store overhead."""
@@ -182,7 +215,9 @@ def speedups(spec_path: Path, tmp: Path) -> dict[str, float]:
                 warm[j] = (wall, s)
     s1 = warm[1][1]
     store = s1.pack_s + s1.parent_s + s1.commit_s  # type: ignore[attr-defined]
+    bare = scheduler_alone(spec)
     return {
+        **bare,
         "cold_j1_s": cold[1], "cold_j2_s": cold[2], "cold_speedup": cold[1] / cold[2],
         "warm_j1_s": warm[1][0], "warm_j2_s": warm[2][0], "warm_speedup": warm[1][0] / warm[2][0],
         "warm_j1_commit_s": s1.commit_s, "warm_j2_commit_s": warm[2][1].commit_s,  # type: ignore[attr-defined]
@@ -301,7 +336,9 @@ def main() -> dict[str, float]:
         f"{fig['cold_ceiling_free']:.2f}x at P = 2)\n"
         f"-j2/-j1 on 200 cases, warm: {fig['warm_speedup']:.2f}x ({fig['warm_j1_s']:.2f} s / "
         f"{fig['warm_j2_s']:.2f} s; target >= {t['warm']}x; ceiling {fig['warm_ceiling']:.2f}x "
-        f"from P and the final commits, {fig['warm_j2_commit_s'] * 1e3:.0f} ms at -j 2)\n"
+        f"from P and the final commits, {fig['warm_j2_commit_s'] * 1e3:.0f} ms at -j 2; the "
+        f"scheduler alone, nothing stored: {fig['bare_speedup']:.2f}x, {fig['bare_j1_s']:.2f} s "
+        f"/ {fig['bare_j2_s']:.2f} s)\n"
         f"store overhead, -j1, traces kept (defaults): {fig['store_pct']:.1f} % of the kernel "
         f"time (compression {fig['pack_pct']:.1f} %, journal + HDF5 writes "
         f"{fig['parent_pct']:.1f} %, commits {fig['commit_pct']:.1f} %; target <= "
