@@ -1,15 +1,18 @@
-"""The fast expansion of sampled groups (ehbench.study.rows) against the general per-case path
-it replaces (groups._study_case, kept as the reference): the same cases, run ids, listing
-JSON, labels, params and given values (their types included), and the same errors, for the
-sampled specs of experiments/ and Monte Carlo groups with factors, absolute values, values
-out of a field's bounds and rows a cross-field check refuses."""
+"""The fast expansion of sampled and grid groups (ehbench.study.rows) against the general
+per-case path it replaces (groups._study_case, kept as the reference): the same cases, run ids,
+listing JSON, labels, params and given values (their types included), and the same errors, for
+every spec of experiments/ and for Monte Carlo and grid groups with factors, absolute values
+(quantity strings), a shared leaf name, the zip and one-at-a-time modes, values out of a field's
+bounds, rows a cross-field check refuses and structural keys (which go the general way)."""
 
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import pytest
+import yaml
 
 from ehbench.core.strict import SpecError
 from ehbench.sim.case import IdentityTemplate
@@ -64,6 +67,7 @@ def _spec(tmp_path: Path, sample: str):
 def _general(spec, monkeypatch) -> list:
     with monkeypatch.context() as m:
         m.setattr(groups, "_sampled_cases", lambda *a: None)
+        m.setattr(groups, "_grid_cases", lambda *a: None)
         return groups.expand(spec)
 
 
@@ -124,6 +128,7 @@ def test_a_value_out_of_bounds_gives_the_general_paths_error(tmp_path, monkeypat
     done, message = _error(spec)
     with monkeypatch.context() as m:
         m.setattr(groups, "_sampled_cases", lambda *a: None)
+        m.setattr(groups, "_grid_cases", lambda *a: None)
         ref_done, ref_message = _error(spec)
     assert message == ref_message and "beta_e" in message and "is not > 0" in message
     _same(done, ref_done)
@@ -135,6 +140,7 @@ def test_a_row_refused_by_a_cross_field_check_gives_the_general_paths_error(tmp_
     done, message = _error(spec)
     with monkeypatch.context() as m:
         m.setattr(groups, "_sampled_cases", lambda *a: None)
+        m.setattr(groups, "_grid_cases", lambda *a: None)
         ref_done, ref_message = _error(spec)
     assert message == ref_message and "chamber volume must stay > 0" in message
     assert done  # the rows before the refused one were built the fast way
@@ -155,3 +161,177 @@ def test_the_identity_template_tells_values_and_keys_apart(tmp_path):
     assert swapped.identity(values, base.label) != base.identity()
     with pytest.raises(ValueError, match="not a real-valued field"):
         IdentityTemplate(base, ("controller.kind",))
+
+
+# --- grid groups ----------------------------------------------------------------------
+
+GRID = BASE.split("groups:")[0] + "groups:\n"
+#: absolute quantity strings, plain numbers (an int among them), factors (one on a set value),
+#: a shared leaf name (beta_e of the rig and of the controller's model), in each mode
+MIXED_GRID = """\
+  grid:
+    set: {controller.k_o: 700 1/s, rig.specimen.K_s: 4 MN/m}
+    vary:
+      rig.actuator.beta_e: [800 MPa, "0.9 GPa", 1e9]
+      controller.model.beta_e: {scale: [0.8, 1.0, 1.25]}
+      controller.k_o: {scale: [0.5, 1.1]}
+      sim.Ts: [1 ms, 0.0005]
+  zipped:
+    mode: zip
+    vary:
+      rig.valve.Cv1: [2.80 cm^3/(s*mA*MPa^0.5), 2.75 cm^3/(s*mA*MPa^0.5)]
+      rig.valve.Cv2: {values: [2.73 cm^3/(s*mA*MPa^0.5), 2.75e-6]}
+      controller.model.Cv: {scale: [0.84, 1.16]}
+  oaat:
+    mode: one_at_a_time
+    vary:
+      controller.k_o: [250, 500.5, 2 kHz]
+      controller.model.C_L: {scale: [0.5, 2]}
+      rig.specimen.K_s: [3 MN/m]
+"""
+
+
+def _grid_fast(spec) -> dict[str, bool]:
+    """Group name -> whether the grid fast path builds its cases."""
+    blocks = parse_controllers(spec)
+    return {
+        g.name: groups._grid_cases(spec, blocks, g, {}) is not None
+        for g in groups.parse_groups(spec)
+        if g.design is None
+    }
+
+
+def _grid_specs() -> list[str]:
+    """The spec files of experiments/ with a grid group."""
+    names = []
+    for path in sorted((ROOT / "experiments").glob("*.yaml")):
+        body = yaml.safe_load(path.read_text()).get("groups") or {}
+        if any(g.get("kind", "grid") == "grid" for g in body.values()):
+            names.append(path.name)
+    return names
+
+
+def test_the_grid_experiments_are_found():
+    assert {"robustness.yaml", "claims_map.yaml", "calibration.yaml", "smoke.yaml"} <= set(
+        _grid_specs()
+    )
+
+
+@pytest.mark.parametrize("name", _grid_specs())
+def test_the_grid_experiments_expand_as_the_general_path(name, monkeypatch):
+    spec = load_spec(ROOT / "experiments" / name)
+    _same(groups.expand(spec), _general(spec, monkeypatch))
+
+
+def test_the_robustness_grids_take_the_fast_path_but_where_they_cannot():
+    spec = load_spec(ROOT / "experiments" / "robustness.yaml")
+    fast = _grid_fast(spec)
+    general = {n for n, f in fast.items() if not f}
+    raw = spec.doc["groups"]
+    # controller.kind is structural, sim.integrator a name: those groups go the general way
+    assert general == {
+        n for n in raw if {"controller.kind", "sim.integrator"} & set(raw[n]["vary"])
+    }
+    assert sum(fast.values()) >= 30
+
+
+def test_grids_with_factors_strings_shared_leaves_and_every_mode(tmp_path, monkeypatch):
+    path = tmp_path / "grid.yaml"
+    path.write_text(GRID + MIXED_GRID)
+    spec = load_spec(path)
+    assert _grid_fast(spec) == {"grid": True, "zipped": True, "oaat": True}
+    fast = groups.expand(spec)
+    _same(fast, _general(spec, monkeypatch))
+    assert len(fast) == 3 * 3 * 2 * 2 + 2 + 6
+    first = fast[0]
+    assert first.label == (
+        "grid: rig.actuator.beta_e=800 MPa, controller.model.beta_e=x0.8, k_o=x0.5, Ts=1 ms"
+    )
+    assert first.given[0] == ("rig.actuator.beta_e", "800 MPa")
+    assert first.params[2] == ("controller.k_o", 0.5 * 700.0)  # the factor scales the set value
+    oaat = [c for c in fast if c.study == "oaat"]
+    assert [c.label for c in oaat][:2] == ["oaat: k_o=250", "oaat: k_o=500.5"]
+    assert oaat[0].params == (("controller.k_o", 250.0),) and type(oaat[0].given[0][1]) is int
+
+
+def _grid_error(tmp_path, monkeypatch, body: str) -> tuple[list, str]:
+    path = tmp_path / "grid.yaml"
+    path.write_text(GRID + body)
+    spec = load_spec(path)
+    done, message = _error(spec)
+    with monkeypatch.context() as m:
+        m.setattr(groups, "_grid_cases", lambda *a: None)
+        ref_done, ref_message = _error(spec)
+    assert message == ref_message
+    _same(done, ref_done)
+    return done, message
+
+
+@pytest.mark.parametrize(
+    "values, says",
+    [
+        ('[800 MPa, "-1 MPa"]', "is not > 0"),  # a bound
+        ("[800 MPa, 850]", "did you mean '850 MPa'"),  # a plain number outside plausible
+        ("[800 MPa, 850 parsec]", "has units of"),  # a unit of the wrong kind
+        ("{scale: [1.0, -0.5]}", "is not > 0"),  # a factor taking the value out of bounds
+    ],
+)
+def test_a_grid_value_refused_gives_the_general_paths_error(tmp_path, monkeypatch, values, says):
+    body = (
+        f"  bad:\n    vary:\n      controller.k_o: [700, 750]\n"
+        f"      rig.actuator.beta_e: {values}\n"
+    )
+    done, message = _grid_error(tmp_path, monkeypatch, body)
+    assert message.startswith("groups.bad.vary.rig.actuator.beta_e") and says in message
+    assert len(done) == 1  # (700, 800 MPa) listed, (700, the bad value) raised
+
+
+def test_a_grid_row_refused_by_a_cross_field_check_gives_the_general_paths_error(
+    tmp_path, monkeypatch
+):
+    # V_b = 30 cm^3 and a 150 mm stroke each alone leave the bottom chamber a volume > 0
+    # (base: 40 cm^3, 102 mm, A_b = 4.83 cm^2); together (row 3) the actuator refuses them
+    body = (
+        "  both:\n    vary:\n      rig.actuator.V_b: [40 cm^3, 30 cm^3]\n"
+        "      rig.actuator.stroke: [102 mm, 150 mm]\n"
+    )
+    path = tmp_path / "grid.yaml"
+    path.write_text(GRID + body)
+    assert _grid_fast(load_spec(path)) == {"both": True}
+    done, message = _grid_error(tmp_path, monkeypatch, body)
+    assert message.startswith("groups.both.vary.rig.actuator.stroke[1]")
+    assert "chamber volume must stay > 0" in message
+    assert len(done) == 3
+
+
+def test_a_structural_or_name_valued_axis_goes_the_general_way(tmp_path, monkeypatch):
+    body = (
+        "  kinds:\n    mode: zip\n    vary:\n      controller.kind: [nlc, pid]\n"
+        "      sim.Ts: [1 ms, 0.5 ms]\n"
+        "  names:\n    vary:\n      sim.integrator: [rk4, reference]\n      sim.Ts: [1 ms]\n"
+        "  steps:\n    vary:\n      sim.substeps: [5, 10]\n"
+    )
+    path = tmp_path / "grid.yaml"
+    path.write_text(GRID + body)
+    spec = load_spec(path)
+    assert _grid_fast(spec) == {"kinds": False, "names": False, "steps": False}
+    _same(groups.expand(spec), _general(spec, monkeypatch))
+
+
+def test_a_one_bit_divergence_of_the_grid_path_is_seen(tmp_path, monkeypatch):
+    """Negative control: a fast path whose SI value is off by one ulp fails the comparison."""
+    path = tmp_path / "grid.yaml"
+    path.write_text(GRID + MIXED_GRID)
+    spec = load_spec(path)
+    ref = _general(spec, monkeypatch)
+    prepare = rows.prepare_grid
+
+    def nudged(base, group):
+        axes = prepare(base, group)
+        a = axes[-1]
+        si = (*a.si[:-1], math.nextafter(a.si[-1], math.inf))
+        return [*axes[:-1], rows.GridAxis(a.axis, a.section, a.names, si, a.at_base, a.scale)]
+
+    monkeypatch.setattr(rows, "prepare_grid", nudged)
+    with pytest.raises(AssertionError):
+        _same(groups.expand(spec), ref)

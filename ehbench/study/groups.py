@@ -325,15 +325,14 @@ def iter_expand(spec: Spec) -> Iterator[StudyCase]:
 
 def _cases(spec: Spec, blocks: dict, groups: tuple[Group, ...]) -> Iterator[StudyCase]:
     for group in groups:
+        noise = parse_noise(spec, group.name, spec.doc["groups"][group.name])
         bases: dict[tuple, Case] = {}  # memo: structural values -> the group's base case
-        cases = _sampled_cases(spec, blocks, group, bases) if group.design is not None else None
-        cases = cases or (
+        fast = _sampled_cases if group.design is not None else _grid_cases
+        cases = fast(spec, blocks, group, bases) or (
             _study_case(spec, blocks, group, position, assign, bases)
             for position, assign in enumerate(iter_assignments(group))
         )
-        yield from with_seeds(
-            spec, parse_noise(spec, group.name, spec.doc["groups"][group.name]), cases
-        )
+        yield from with_seeds(spec, noise, cases)
 
 
 def _sampled_cases(spec: Spec, blocks: dict, group: Group, bases: dict) -> Iterator | None:
@@ -351,6 +350,29 @@ def _sampled_cases(spec: Spec, blocks: dict, group: Group, bases: dict) -> Itera
 
     name = group.name
     return (StudyCase(name, *r) for r in rows.sampled_rows(base, group, keys, general))
+
+
+def _grid_cases(spec: Spec, blocks: dict, group: Group, bases: dict) -> Iterator | None:
+    """The cases of a grid group (grid, zip, one at a time) by :mod:`ehbench.study.rows`
+    (the same cases as :func:`_study_case` gives, a few times cheaper), None where that
+    path does not apply (a structural key: each of its values has its own base)."""
+    if not group.axes or any(a.key in STRUCTURAL for a in group.axes):
+        return None
+    bases[()] = base = group_base(spec, blocks, group, ())
+    axes = rows.prepare_grid(base, group)
+    if axes is None:
+        return None
+
+    def labels(axis: Axis) -> list[str]:
+        return _label_items(group, [(axis, j) for j in range(len(axis.values))])
+
+    def general(position: int, assign: tuple) -> tuple:
+        sc = _study_case(spec, blocks, group, position, assign, bases)
+        return sc.position, sc.label, sc.params, sc.given, sc.case, sc.run_id, sc.case_json
+
+    assignments = iter_assignments(group)
+    found = rows.grid_rows(base, group, axes, assignments, labels, _given, general)
+    return (StudyCase(group.name, *r) for r in found)
 
 
 def expand(spec: Spec) -> list[StudyCase]:
@@ -467,10 +489,16 @@ def _label(group: Group, assign: tuple[tuple[Axis, int], ...]) -> str:
     """'<group>: <leaf>=<value>, ...' (the full key where two axes share a leaf)."""
     if not assign:
         return group.name
+    return f"{group.name}: " + ", ".join(_label_items(group, assign))
+
+
+def _label_items(group: Group, assign: Iterable[tuple[Axis, int]]) -> list[str]:
+    """'<leaf>=<value>' of each (axis, value index) (the full key where two axes of the
+    group share a leaf)."""
     leaves = [a.key.rsplit(".", 1)[-1] for a in group.axes]
 
     def name(a: Axis) -> str:
         leaf = a.key.rsplit(".", 1)[-1]
         return leaf if leaves.count(leaf) == 1 else a.key
 
-    return f"{group.name}: " + ", ".join(f"{name(a)}={_show(a.values[j])}" for a, j in assign)
+    return [f"{name(a)}={_show(a.values[j])}" for a, j in assign]

@@ -20,16 +20,17 @@ always did; so does a key this path does not know how to set.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ehbench.core.fields import bounds_prechecked, in_bounds
+from ehbench.core.strict import merge
 from ehbench.core.units import SIValue
 from ehbench.sim.case import Case, IdentityTemplate
-from ehbench.study.keys import Axis, Group, field_hints
+from ehbench.study.keys import Axis, Group, Scale, field_hints, nested
 from ehbench.study.sampling import Column
 
 BLOCK = 4096  #: rows made Python floats at once (memory stays flat in the group's size)
@@ -115,6 +116,36 @@ def _set(obj: Any, name: str, value: Any) -> Any:
     return new
 
 
+def _assigned(case_dict: dict, sections: set[str], pairs: Iterable[tuple[Any, float]]) -> dict:
+    """The case's sections (``case_dict``: a case's ``__dict__``) with each (key, value) of
+    ``pairs`` set in turn, object by object along the key's ``section`` and ``names``, each
+    object's ``__post_init__`` run as ``dataclasses.replace`` would, its per-field bounds
+    passed (the caller checked every value against them); raises what a ``__post_init__``
+    raises (a cross-field check)."""
+    with bounds_prechecked():
+        state = {s: case_dict[s] for s in sections}
+        for k, v in pairs:
+            chain = [state[k.section]]
+            for name in k.names[:-1]:
+                chain.append(chain[-1].__dict__[name])
+            new = _set(chain[-1], k.names[-1], v)
+            for obj, name in zip(reversed(chain[:-1]), reversed(k.names[:-1]), strict=True):
+                new = _set(obj, name, new)
+            state[k.section] = new
+    return state
+
+
+def _new_case(case_dict: dict, state: dict, label: str) -> Case:
+    """``dataclasses.replace(case, **state, label=label)`` of the case whose ``__dict__`` is
+    ``case_dict`` (a Case has no ``__post_init__``)."""
+    case = object.__new__(Case)
+    cd = case.__dict__
+    cd.update(case_dict)
+    cd.update(state)
+    cd["label"] = label
+    return case
+
+
 def _label_parts(group: Group) -> tuple[list[str], list[bool]]:
     """'<leaf>=' (the full key where two axes share a leaf) of each axis, in axis order, and
     whether it shows a factor (as :func:`ehbench.study.groups._label`)."""
@@ -148,18 +179,7 @@ def sampled_rows(
             row = start + r
             vals = [col[r] for col in si]
             try:
-                with bounds_prechecked():
-                    state = {s: case_dict[s] for s in sections}
-                    for k, v in zip(keys, vals, strict=True):
-                        chain = [state[k.section]]
-                        for name in k.names[:-1]:
-                            chain.append(chain[-1].__dict__[name])
-                        new = _set(chain[-1], k.names[-1], v)
-                        for obj, name in zip(
-                            reversed(chain[:-1]), reversed(k.names[:-1]), strict=True
-                        ):
-                            new = _set(obj, name, new)
-                        state[k.section] = new
+                state = _assigned(case_dict, sections, zip(keys, vals, strict=True))
             except (ValueError, TypeError):  # the general path says why, as it always did
                 yield general(row)
                 continue
@@ -168,11 +188,7 @@ def sampled_rows(
                 f"{h}x{x:g}" if f else f"{h}{x:g}"
                 for h, f, x in zip(heads, factor_shown, shown, strict=True)
             )
-            case = object.__new__(Case)
-            cd = case.__dict__
-            cd.update(case_dict)
-            cd.update(state)
-            cd["label"] = label
+            case = _new_case(case_dict, state, label)
             params = tuple((a.key, vals[p]) for a, p in zip(group.axes, pos_of, strict=True))
             given = tuple(
                 (a.key, {"scale": x} if f else SIValue(x))
@@ -180,3 +196,102 @@ def sampled_rows(
             )
             run_id, case_json = template.identity(vals, label)
             yield row, label, params, given, case, run_id, case_json
+
+
+# --- grid groups (grid, zip, one at a time) -------------------------------------------
+
+
+@dataclass(frozen=True)
+class GridAxis:
+    """One axis of a grid group: where its key sits in the case, each value in SI (as the
+    general path converts it, once), and the group base's value of the key."""
+
+    axis: Axis
+    section: str
+    names: tuple[str, ...]  # field names from the section object down to the leaf
+    si: tuple[float, ...]  # value j in SI: converted, or its factor times at_base
+    at_base: float  # the group base's value (a factor's base; an axis a row leaves alone)
+    scale: bool  # factors (applied after every absolute value, as the general path does)
+
+
+def _leaf(obj: Any, names: tuple[str, ...]) -> Any:
+    for name in names:
+        obj = obj.__dict__[name]
+    return obj
+
+
+def _grid_si(obj: Any, axis: Axis, names: tuple[str, ...], at_base: float) -> list | None:
+    """Each value of a grid axis in SI, made by :func:`ehbench.core.strict.merge` of the
+    base's section ``obj`` as the general path makes it (a factor: ``SIValue(f * at_base)``
+    first); None if one fails there (a bad value, a bound, a cross-field check against the
+    base: the general path says which, where)."""
+    section = axis.key.split(".", 1)[0]
+    si = []
+    for v in axis.values:
+        x = SIValue(v.factor * at_base) if isinstance(v, Scale) else v
+        try:
+            si.append(_leaf(merge(obj, nested(axis.key, x)[1], section), names))
+        except Exception:  # any failure: the general path raises it where it did
+            return None
+    return si
+
+
+def prepare_grid(base: Case, group: Group) -> list[GridAxis] | None:
+    """The axes of a grid group in axis order, each value converted to SI once; None where
+    this path does not apply (no axes, a key that is not a real-valued field, a value the
+    conversion or its field's bounds refuse: the general path reports that one)."""
+    if not group.axes:
+        return None
+    axes = []
+    for a in group.axes:
+        where = _path(base, a)
+        if where is None:
+            return None
+        section, names, _ = where
+        obj = getattr(base, section)
+        at_base = float(_leaf(obj, names))
+        si = _grid_si(obj, a, names, at_base)
+        if si is None:
+            return None
+        axes.append(GridAxis(a, section, names, tuple(si), at_base, a.form == "scale"))
+    return axes
+
+
+def grid_rows(
+    base: Case,
+    group: Group,
+    axes: list[GridAxis],
+    assignments: Iterable[tuple[tuple[Axis, int], ...]],
+    labels: Callable[[Axis], list[str]],
+    given: Callable[[Any], Any],
+    general: Callable[[int, tuple], Row],
+) -> Iterator[Row]:
+    """The rows of a prepared grid group (:func:`prepare_grid`), one per assignment (the
+    general path's ``(axis, value index)`` tuples, in order); ``labels(axis)`` gives the
+    label text of each of its values, ``given(value)`` a value as listed, ``general(row,
+    assignment)`` builds a row the general way (it raises the error of a refused one)."""
+    place = {id(g.axis): p for p, g in enumerate(axes)}
+    texts = [labels(g.axis) for g in axes]
+    template = IdentityTemplate(base, tuple(g.axis.key for g in axes))
+    sections = {g.section for g in axes}
+    prefix, case_dict, orders = f"{group.name}: ", base.__dict__, {}
+    for row, assign in enumerate(assignments):
+        idx = [(place[id(a)], j) for a, j in assign]
+        present = tuple(p for p, _ in idx)
+        if present not in orders:  # absolute values first, then factors, as the general path
+            orders[present] = [p for p in present if not axes[p].scale] + [
+                p for p in present if axes[p].scale
+            ]
+        values = [g.at_base for g in axes]
+        for p, j in idx:
+            values[p] = axes[p].si[j]
+        try:
+            state = _assigned(case_dict, sections, ((axes[p], values[p]) for p in orders[present]))
+        except (ValueError, TypeError):  # the general path says why, as it always did
+            yield general(row, assign)
+            continue
+        label = prefix + ", ".join(texts[p][j] for p, j in idx)
+        params = tuple((a.key, values[p]) for (a, _), (p, _) in zip(assign, idx, strict=True))
+        shown = tuple((a.key, given(a.values[j])) for a, j in assign)
+        run_id, case_json = template.identity(values, label)
+        yield row, label, params, shown, _new_case(case_dict, state, label), run_id, case_json
