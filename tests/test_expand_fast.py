@@ -7,6 +7,7 @@ bounds, rows a cross-field check refuses and structural keys (which go the gener
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -18,6 +19,7 @@ from ehbench.core.strict import SpecError
 from ehbench.sim.case import IdentityTemplate
 from ehbench.study import groups, rows
 from ehbench.study.bases import parse_controllers
+from ehbench.study.noise import Noise, with_seeds
 from ehbench.study.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -159,7 +161,7 @@ def test_the_identity_template_tells_values_and_keys_apart(tmp_path):
     assert template.identity(nudged, base.label)[0] != base.run_id()
     swapped = IdentityTemplate(base, keys[::-1])
     assert swapped.identity(values, base.label) != base.identity()
-    with pytest.raises(ValueError, match="not a real-valued field"):
+    with pytest.raises(ValueError, match="not a real- or integer-valued field"):
         IdentityTemplate(base, ("controller.kind",))
 
 
@@ -335,3 +337,60 @@ def test_a_one_bit_divergence_of_the_grid_path_is_seen(tmp_path, monkeypatch):
     monkeypatch.setattr(rows, "prepare_grid", nudged)
     with pytest.raises(AssertionError):
         _same(groups.expand(spec), ref)
+
+
+# --- noise seeds ----------------------------------------------------------------------
+
+
+def _seeded_reference(noise, sc) -> list:
+    """The runs of a family as with_seeds built them before its template: each one's
+    to_dict, JSON and hash."""
+    out = []
+    for k, s in enumerate(noise.values()):
+        label = f"{sc.label}, seed={s}"
+        sim = dataclasses.replace(sc.case.sim, seed=s)
+        case = dataclasses.replace(sc.case, sim=sim, label=label)
+        run_id, case_json = case.identity()
+        out.append(
+            dataclasses.replace(
+                sc,
+                position=sc.position * noise.seeds + k,
+                label=label,
+                params=(*sc.params, ("sim.seed", s)),
+                given=(*sc.given, ("sim.seed", s)),
+                case=case,
+                run_id=run_id,
+                case_json=case_json,
+            )
+        )
+    return out
+
+
+def test_seeded_runs_as_each_runs_own_identity(monkeypatch):
+    spec = load_spec(ROOT / "experiments" / "robustness.yaml")
+    noise = Noise(seeds=3, seed=7)
+    families = [c for c in _general(spec, monkeypatch) if c.label.endswith(", seed=0")]
+    families = [
+        dataclasses.replace(
+            c,
+            label=c.label.removesuffix(", seed=0"),
+            case=dataclasses.replace(c.case, sim=dataclasses.replace(c.case.sim, seed=-1)),
+        )
+        for c in families
+    ]
+    fast = list(with_seeds(spec, noise, families))
+    ref = [r for sc in families for r in _seeded_reference(noise, sc)]
+    _same(fast, ref)
+    assert len(fast) == 3 * 56 and fast[0].case.sim.seed == 7
+
+
+def test_the_identity_template_takes_integer_fields(tmp_path):
+    """A template over a real and an integer field gives Case.identity of the changed case,
+    and tells an integer's last digit apart (negative control)."""
+    base = groups.expand(_spec(tmp_path, MIXED))[0].case
+    keys = ("rig.actuator.beta_e", "sim.seed")
+    template = IdentityTemplate(base, keys)
+    sim = dataclasses.replace(base.sim, seed=12345)
+    case = dataclasses.replace(base, sim=sim, label="x")
+    assert template.identity([base.rig.actuator.beta_e, 12345], "x") == case.identity()
+    assert template.identity([base.rig.actuator.beta_e, 12346], "x")[0] != case.run_id()

@@ -125,36 +125,46 @@ _SLOT = "\x00ehbench-slot-{}\x00"
 
 
 class IdentityTemplate:
-    """:meth:`Case.identity` of cases that differ from ``base`` only in given real-valued
-    fields (dotted keys of ``to_dict()``: ``rig.actuator.beta_e``) and their label, without
-    a ``to_dict`` per case: both JSON texts of the base with the slots cut out, joined
-    around each case's values (``float.__repr__``, what :mod:`json` writes for a finite
-    float). :meth:`identity` gives the same strings as ``Case.identity`` of the built case
-    when every value is a finite float; the caller guarantees that (the study expansion
-    validates its columns first) and tests/test_sampling.py compares the two."""
+    """:meth:`Case.identity` of cases that differ from ``base`` only in given real- or
+    integer-valued fields (dotted keys of ``to_dict()``: ``rig.actuator.beta_e``,
+    ``sim.seed``) and their label, without a ``to_dict`` per case: both JSON texts of the
+    base with the slots cut out, joined around each case's values (``float.__repr__`` or
+    ``int.__repr__``, what :mod:`json` writes for a finite float or an int).
+    :meth:`identity` gives the same strings as ``Case.identity`` of the built case when
+    every value is a finite float (an int for an integer field); the caller guarantees that
+    (the study expansion validates its values first) and tests/test_sampling.py,
+    tests/test_expand_fast.py compare the two."""
 
     def __init__(self, base: Case, keys: tuple[str, ...]) -> None:
         content = base.to_dict()
+        reprs: list = []
         for j, key in enumerate(keys):
             *parents, leaf = key.split(".")
             node = content
             for part in parents:
                 node = node[part]
-            if not isinstance(node.get(leaf), float):
-                raise ValueError(f"{key}: not a real-valued field of the case")
+            value = node.get(leaf)
+            if isinstance(value, bool) or not isinstance(value, (float, int)):
+                raise ValueError(f"{key}: not a real- or integer-valued field of the case")
+            reprs.append(float.__repr__ if isinstance(value, float) else int.__repr__)
             node[leaf] = _SLOT.format(j)
         content["label"] = _SLOT.format(len(keys))
         listed = json.dumps(content, sort_keys=True, default=list)
         content.pop("label")
         hashed = json.dumps(content, sort_keys=True, separators=(",", ":"), default=_json_default)
         self.n = len(keys)
+        self._reprs = tuple(reprs)
+        self._floats = all(r is float.__repr__ for r in reprs)
         self._listed = _cut(listed, len(keys) + 1)
         self._hashed = _cut(hashed, len(keys))
 
     def identity(self, values: list[float], label: str) -> tuple[str, str]:
         """(run id, listing JSON) of the base with ``values`` (in ``keys`` order) and
-        ``label``; the values must be finite floats."""
-        texts = [float.__repr__(v) for v in values]
+        ``label``; the values must be finite floats (ints for integer fields)."""
+        if self._floats:
+            texts = [float.__repr__(v) for v in values]
+        else:
+            texts = [r(v) for r, v in zip(self._reprs, values, strict=True)]
         parts, order = self._hashed
         out = [parts[0]]
         for k, slot in enumerate(order):

@@ -104,21 +104,31 @@ def with_seeds(spec: Spec, noise: Noise | None, cases: Iterable[Any]) -> Iterato
                 f"'{sc.label}' has noise-free sensors (rig.sensors.p_noise, x_noise and "
                 "F_noise are 0): every seed would give the same run",
             )
-        for k, s in enumerate(noise.values()):
-            sim = dataclasses.replace(sc.case.sim, seed=s)
-            label = f"{sc.label}{SEED_LABEL}{s}"
-            case = dataclasses.replace(sc.case, sim=sim, label=label)
-            run_id, case_json = case.identity()
-            yield dataclasses.replace(
-                sc,
-                position=sc.position * noise.seeds + k,
-                label=label,
-                params=(*sc.params, (SEED_KEY, s)),
-                given=(*sc.given, (SEED_KEY, s)),
-                case=case,
-                run_id=run_id,
-                case_json=case_json,
-            )
+        yield from _family(noise, sc)
+
+
+def _family(noise: Noise, sc: Any) -> Iterator[Any]:
+    """The runs of one case over the seeds; their run ids and JSON from one template of the
+    case (:class:`ehbench.sim.case.IdentityTemplate`, the seed and the label cut in: the
+    same texts as ``Case.identity`` of each run, without a ``to_dict`` per seed)."""
+    from ehbench.sim.case import IdentityTemplate  # the reading side needs none of it
+
+    template = IdentityTemplate(sc.case, (SEED_KEY,))
+    for k, s in enumerate(noise.values()):
+        sim = dataclasses.replace(sc.case.sim, seed=s)
+        label = f"{sc.label}{SEED_LABEL}{s}"
+        case = dataclasses.replace(sc.case, sim=sim, label=label)
+        run_id, case_json = template.identity([s], label)
+        yield dataclasses.replace(
+            sc,
+            position=sc.position * noise.seeds + k,
+            label=label,
+            params=(*sc.params, (SEED_KEY, s)),
+            given=(*sc.given, (SEED_KEY, s)),
+            case=case,
+            run_id=run_id,
+            case_json=case_json,
+        )
 
 
 def family_label(label: str) -> str:
