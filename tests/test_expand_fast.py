@@ -394,3 +394,26 @@ def test_the_identity_template_takes_integer_fields(tmp_path):
     case = dataclasses.replace(base, sim=sim, label="x")
     assert template.identity([base.rig.actuator.beta_e, 12345], "x") == case.identity()
     assert template.identity([base.rig.actuator.beta_e, 12346], "x")[0] != case.run_id()
+
+
+def test_groups_alike_share_their_base_and_others_do_not(tmp_path, monkeypatch):
+    body = (
+        "  a:\n    set: {rig.specimen.K_s: 4 MN/m}\n    vary:\n      controller.k_o: [500, 700]\n"
+        "  b:\n    set: {rig.specimen.K_s: 4 MN/m}\n    vary:\n      sim.Ts: [1 ms, 0.5 ms]\n"
+        "  c:\n    set: {rig.specimen.K_s: 4e6}\n    vary:\n      sim.Ts: [1 ms]\n"
+        "  d:\n    mode: zip\n    set: {rig.specimen.K_s: 4 MN/m}\n    vary:\n"
+        "      controller.kind: [nlc, nlc, pid]\n      sim.Ts: [1 ms, 2 ms, 1 ms]\n"
+    )
+    path = tmp_path / "grid.yaml"
+    path.write_text(GRID + body)
+    spec = load_spec(path)
+    made = []
+    real = groups.group_base
+    monkeypatch.setattr(groups, "group_base", lambda *a: made.append(a[2].name) or real(*a))
+    cases = groups.expand(spec)
+    # a and b alike; c's K_s is written otherwise; d: its base for nlc, then for pid
+    assert made == ["a", "c", "d", "d"]
+    assert cases[2].case.rig == cases[0].case.rig and cases[4].case.rig == cases[0].case.rig
+    assert [c.case.controller_kind for c in cases[5:]] == ["nlc", "nlc", "pid"]
+    monkeypatch.setattr(groups, "group_base", real)
+    _same(cases, _general(spec, monkeypatch))

@@ -324,9 +324,9 @@ def iter_expand(spec: Spec) -> Iterator[StudyCase]:
 
 
 def _cases(spec: Spec, blocks: dict, groups: tuple[Group, ...]) -> Iterator[StudyCase]:
+    bases: dict[str, Case] = {}  # memo of the group bases (:func:`_base`), across groups
     for group in groups:
         noise = parse_noise(spec, group.name, spec.doc["groups"][group.name])
-        bases: dict[tuple, Case] = {}  # memo: structural values -> the group's base case
         fast = _sampled_cases if group.design is not None else _grid_cases
         cases = fast(spec, blocks, group, bases) or (
             _study_case(spec, blocks, group, position, assign, bases)
@@ -338,7 +338,7 @@ def _cases(spec: Spec, blocks: dict, groups: tuple[Group, ...]) -> Iterator[Stud
 def _sampled_cases(spec: Spec, blocks: dict, group: Group, bases: dict) -> Iterator | None:
     """The cases of a sampled group by :mod:`ehbench.study.rows` (the same cases as
     :func:`_study_case` gives, a few times cheaper), None where that path does not apply."""
-    bases[()] = base = group_base(spec, blocks, group, ())
+    base = _base(spec, blocks, group, (), bases)
     keys = rows.prepare(base, group)
     if keys is None:
         return None
@@ -358,7 +358,7 @@ def _grid_cases(spec: Spec, blocks: dict, group: Group, bases: dict) -> Iterator
     path does not apply (a structural key: each of its values has its own base)."""
     if not group.axes or any(a.key in STRUCTURAL for a in group.axes):
         return None
-    bases[()] = base = group_base(spec, blocks, group, ())
+    base = _base(spec, blocks, group, (), bases)
     axes = rows.prepare_grid(base, group)
     if axes is None:
         return None
@@ -397,10 +397,7 @@ def _study_case(
     bases: dict,
 ) -> StudyCase:
     struct = tuple((a, j) for a, j in assign if a.key in STRUCTURAL)
-    memo = tuple((a.key, repr(a.values[j])) for a, j in struct)
-    if memo not in bases:
-        bases[memo] = group_base(spec, blocks, group, struct)
-    case = bases[memo]
+    case = _base(spec, blocks, group, struct, bases)
     rest = [(a, j) for a, j in assign if a.key not in STRUCTURAL]
     for a, j in [p for p in rest if not isinstance(p[0].values[p[1]], Scale)]:
         case = _apply(spec, case, a, j, a.values[j])
@@ -412,6 +409,16 @@ def _study_case(
     params = tuple((a.key, _resolved(case, a, j)) for a, j in assign)
     given = tuple((a.key, _given(a.values[j])) for a, j in assign)
     return StudyCase.build(group.name, position, label, params, given, case)
+
+
+def _base(spec: Spec, blocks: dict, group: Group, struct: tuple, bases: dict) -> Case:
+    """The group's base case for its structural values (:func:`group_base`), memoised in
+    ``bases`` by what it is made of: the group's ``set`` and those values, as written (two
+    groups alike share one; an error is raised, naming its group, every time)."""
+    memo = repr((group.fixed, tuple((a.key, a.values[j]) for a, j in struct)))
+    if memo not in bases:
+        bases[memo] = group_base(spec, blocks, group, struct)
+    return bases[memo]
 
 
 def _apply(spec: Spec, case: Case, axis: Axis, j: int, value: Any) -> Case:
