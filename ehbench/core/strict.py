@@ -83,6 +83,14 @@ def _fields_of(cls: type) -> dict[str, dataclasses.Field]:
     return {f.name: f for f in dataclasses.fields(cls)}
 
 
+def convert_field(cls: type, name: str, value: Any, path: str) -> Any:
+    """The value :func:`merge` stores in the (non-dataclass) field ``name`` of dataclass
+    ``cls`` for ``value``: its units converted and its type and plausibility checked, as
+    there (the same function); SpecError naming ``path``. The field's bounds and the
+    class's cross-field checks are its ``__post_init__``'s, not checked here."""
+    return _convert(_hints(cls)[name], value, _fields_of(cls)[name].metadata, path)
+
+
 def merge(base: Any, data: Any, path: str = "") -> Any:
     """A new instance of ``base``'s dataclass (``base`` an instance or a class) with the
     fields given in ``data`` replaced; nested dataclass fields merge recursively."""

@@ -27,10 +27,10 @@ from typing import Any
 import numpy as np
 
 from ehbench.core.fields import bounds_prechecked, in_bounds
-from ehbench.core.strict import merge
+from ehbench.core.strict import convert_field
 from ehbench.core.units import SIValue
 from ehbench.sim.case import Case, IdentityTemplate
-from ehbench.study.keys import Axis, Group, Scale, field_hints, nested
+from ehbench.study.keys import Axis, Group, Scale, field_hints
 from ehbench.study.sampling import Column
 
 BLOCK = 4096  #: rows made Python floats at once (memory stays flat in the group's size)
@@ -220,19 +220,23 @@ def _leaf(obj: Any, names: tuple[str, ...]) -> Any:
     return obj
 
 
-def _grid_si(obj: Any, axis: Axis, names: tuple[str, ...], at_base: float) -> list | None:
-    """Each value of a grid axis in SI, made by :func:`ehbench.core.strict.merge` of the
-    base's section ``obj`` as the general path makes it (a factor: ``SIValue(f * at_base)``
-    first); None if one fails there (a bad value, a bound, a cross-field check against the
-    base: the general path says which, where)."""
-    section = axis.key.split(".", 1)[0]
+def _grid_si(obj: Any, axis: Axis, names: tuple[str, ...], meta: Any) -> list | None:
+    """Each value of a grid axis in SI, converted as :func:`ehbench.core.strict.merge`
+    converts it (:func:`~ehbench.core.strict.convert_field`; a factor: ``SIValue(f * base
+    value)``, as the general path makes it), every one inside its field's bounds
+    (:func:`~ehbench.core.fields.in_bounds`); None if one fails (the general path says
+    which, where)."""
+    parent = _leaf(obj, names[:-1])
+    at_base = float(parent.__dict__[names[-1]])
     si = []
     for v in axis.values:
         x = SIValue(v.factor * at_base) if isinstance(v, Scale) else v
         try:
-            si.append(_leaf(merge(obj, nested(axis.key, x)[1], section), names))
+            si.append(convert_field(type(parent), names[-1], x, axis.key))
         except Exception:  # any failure: the general path raises it where it did
             return None
+    if not all(type(x) is float for x in si) or not np.all(in_bounds(meta, si)):
+        return None
     return si
 
 
@@ -247,10 +251,10 @@ def prepare_grid(base: Case, group: Group) -> list[GridAxis] | None:
         where = _path(base, a)
         if where is None:
             return None
-        section, names, _ = where
+        section, names, meta = where
         obj = getattr(base, section)
         at_base = float(_leaf(obj, names))
-        si = _grid_si(obj, a, names, at_base)
+        si = _grid_si(obj, a, names, meta)
         if si is None:
             return None
         axes.append(GridAxis(a, section, names, tuple(si), at_base, a.form == "scale"))
