@@ -1,7 +1,7 @@
 """The cases of a sampled group (``monte_carlo``, ``sensitivity``) built from its design's
-rows at a fraction of the per-case cost of the general path (:func:`ehbench.study.groups`'s
-``_study_case``, kept as the reference), with the same cases, run ids, listing JSON and
-errors.
+rows, and of a grid group from its values, at a fraction of the per-case cost of the general
+path (:func:`ehbench.study.groups`'s ``_study_case``, kept as the reference), with the same
+cases, run ids, listing JSON and errors.
 
 The general path merges a nested dict per varied key (unit conversion, type checks, every
 field's bounds, ``dataclasses.replace`` up the path) and serialises the whole case twice to
@@ -16,6 +16,16 @@ its run id and JSON come from a template of the base's JSON
 (:class:`ehbench.sim.case.IdentityTemplate`). A group whose column fails a bounds check, or
 a row whose objects refuse their values, goes the general way, which raises the error it
 always did; so does a key this path does not know how to set.
+
+A grid group (``grid``, ``zip``, ``one_at_a_time``: :func:`prepare_grid`, :func:`grid_rows`)
+is made the same way from its values as written: each converted once, by the conversion
+:func:`ehbench.core.strict.merge` applies to a field (:func:`~ehbench.core.strict.convert_field`;
+a factor times the base's value first, as the general path computes it), checked against its
+field's bounds; each row (the general path's assignments, in order) sets its absolute values,
+then its factors. Its label texts and given values come from the general path's own
+functions. A group with a structural key (its values have their own bases), a key that is
+not a real-valued field or a value refused goes the general way whole; a row a cross-field
+check refuses goes it alone.
 """
 
 from __future__ import annotations
