@@ -417,3 +417,67 @@ def test_groups_alike_share_their_base_and_others_do_not(tmp_path, monkeypatch):
     assert [c.case.controller_kind for c in cases[5:]] == ["nlc", "nlc", "pid"]
     monkeypatch.setattr(groups, "group_base", real)
     _same(cases, _general(spec, monkeypatch))
+
+
+NOISY = """\
+  noisy:
+    noise: {seeds: 3, seed: 5}
+    set: {rig.sensors.x_noise: 1 um}
+    vary:
+      rig.sensors.p_noise: [20 kPa, 5 kPa]
+      controller.model.beta_e: {scale: [0.9, 1.1]}
+  noisy_oaat:
+    mode: one_at_a_time
+    noise: {seeds: 2}
+    set: {rig.sensors.p_noise: 20 kPa}
+    vary:
+      controller.k_o: [500, 900]
+      rig.actuator.V_b: [40 cm^3]
+"""
+
+
+def test_a_noisy_grid_takes_its_seeds_on_the_fast_path(tmp_path, monkeypatch):
+    path = tmp_path / "grid.yaml"
+    path.write_text(GRID + NOISY)
+    spec = load_spec(path)
+    assert _grid_fast(spec) == {"noisy": True, "noisy_oaat": True}
+    fast = groups.expand(spec)
+    _same(fast, _general(spec, monkeypatch))
+    assert len(fast) == 4 * 3 + 3 * 2
+    assert fast[1].label.endswith(", seed=6") and fast[1].params[-1] == ("sim.seed", 6)
+    assert fast[1].case.sim.seed == 6 and fast[1].position == 1
+
+
+def test_a_noise_free_family_or_a_refused_seeded_row_gives_the_general_paths_error(
+    tmp_path, monkeypatch
+):
+    body = "  quiet:\n    noise: {seeds: 2}\n    vary:\n      rig.sensors.p_noise: [20 kPa, 0 Pa]\n"
+    done, message = _grid_error(tmp_path, monkeypatch, body)
+    assert message.startswith("groups.quiet.noise") and "noise-free sensors" in message
+    assert len(done) == 2  # the seeds of the noisy family
+    body = (
+        "  both:\n    noise: {seeds: 2}\n    set: {rig.sensors.p_noise: 20 kPa}\n    vary:\n"
+        "      rig.actuator.V_b: [40 cm^3, 30 cm^3]\n      rig.actuator.stroke: [102 mm, 150 mm]\n"
+    )
+    done, message = _grid_error(tmp_path, monkeypatch, body)
+    assert "chamber volume must stay > 0" in message and len(done) == 3 * 2
+
+
+def test_a_row_the_fast_path_hands_over_is_built_the_general_way(tmp_path, monkeypatch):
+    """Rows whose objects refuse the fast path (here: every other one, by a stand-in) are
+    the general path's, seeds and all, in their places."""
+    path = tmp_path / "grid.yaml"
+    path.write_text(GRID + NOISY + MIXED_GRID)
+    spec = load_spec(path)
+    ref = _general(spec, monkeypatch)
+    assigned, calls = rows._assigned, []
+
+    def every_other(*a):
+        calls.append(1)
+        if len(calls) % 2:
+            raise ValueError("handed over")
+        return assigned(*a)
+
+    monkeypatch.setattr(rows, "_assigned", every_other)
+    _same(groups.expand(spec), ref)
+    assert len(calls) > 20

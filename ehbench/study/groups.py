@@ -23,6 +23,7 @@ and line.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 import json
 import math
@@ -48,7 +49,7 @@ from ehbench.study.keys import (
     nested,
     parse_set,
 )
-from ehbench.study.noise import parse_noise, seed_count, with_seeds
+from ehbench.study.noise import Noise, check_noisy, parse_noise, seed_count, with_seeds
 from ehbench.study.sampling import parse_sampled_group, sampled_count
 from ehbench.study.spec import MAX_CASES, Spec  # noqa: F401 - MAX_CASES: re-exported
 
@@ -327,8 +328,12 @@ def _cases(spec: Spec, blocks: dict, groups: tuple[Group, ...]) -> Iterator[Stud
     bases: dict[str, Case] = {}  # memo of the group bases (:func:`_base`), across groups
     for group in groups:
         noise = parse_noise(spec, group.name, spec.doc["groups"][group.name])
-        fast = _sampled_cases if group.design is not None else _grid_cases
-        cases = fast(spec, blocks, group, bases) or (
+        seeded = _grid_cases(spec, blocks, group, bases, noise) if group.design is None else None
+        if seeded is not None:  # its seeds included
+            yield from seeded
+            continue
+        cases = _sampled_cases(spec, blocks, group, bases) if group.design is not None else None
+        cases = cases or (
             _study_case(spec, blocks, group, position, assign, bases)
             for position, assign in enumerate(iter_assignments(group))
         )
@@ -345,17 +350,19 @@ def _sampled_cases(spec: Spec, blocks: dict, group: Group, bases: dict) -> Itera
     axes = group.axes
 
     def general(row: int) -> tuple:
-        sc = _study_case(spec, blocks, group, row, tuple((a, row) for a in axes), bases)
-        return sc.position, sc.label, sc.params, sc.given, sc.case, sc.run_id, sc.case_json
+        return _row(_study_case(spec, blocks, group, row, tuple((a, row) for a in axes), bases))
 
     name = group.name
     return (StudyCase(name, *r) for r in rows.sampled_rows(base, group, keys, general))
 
 
-def _grid_cases(spec: Spec, blocks: dict, group: Group, bases: dict) -> Iterator | None:
-    """The cases of a grid group (grid, zip, one at a time) by :mod:`ehbench.study.rows`
-    (the same cases as :func:`_study_case` gives, a few times cheaper), None where that
-    path does not apply (a structural key: each of its values has its own base)."""
+def _grid_cases(
+    spec: Spec, blocks: dict, group: Group, bases: dict, noise: Noise | None = None
+) -> Iterator | None:
+    """The cases of a grid group (grid, zip, one at a time) by :mod:`ehbench.study.rows`,
+    each repeated over the seeds of ``noise`` (the same cases as :func:`_study_case` and
+    :func:`~ehbench.study.noise.with_seeds` give, a few times cheaper), None where that path
+    does not apply (a structural key: each of its values has its own base)."""
     if not group.axes or any(a.key in STRUCTURAL for a in group.axes):
         return None
     base = _base(spec, blocks, group, (), bases)
@@ -366,13 +373,22 @@ def _grid_cases(spec: Spec, blocks: dict, group: Group, bases: dict) -> Iterator
     def labels(axis: Axis) -> list[str]:
         return _label_items(group, [(axis, j) for j in range(len(axis.values))])
 
-    def general(position: int, assign: tuple) -> tuple:
+    def general(position: int, assign: tuple) -> list[tuple]:
         sc = _study_case(spec, blocks, group, position, assign, bases)
-        return sc.position, sc.label, sc.params, sc.given, sc.case, sc.run_id, sc.case_json
+        return [_row(c) for c in with_seeds(spec, noise, [sc])]
 
+    seeds = None
+    if noise is not None:
+        check = functools.partial(check_noisy, spec, noise)
+        seeds = rows.Seeds(tuple(noise.values()), check)
     assignments = iter_assignments(group)
-    found = rows.grid_rows(base, group, axes, assignments, labels, _given, general)
+    found = rows.grid_rows(base, group, axes, assignments, labels, _given, general, seeds)
     return (StudyCase(group.name, *r) for r in found)
+
+
+def _row(sc: StudyCase) -> tuple:
+    """A StudyCase as a row of :mod:`ehbench.study.rows` (all but its study)."""
+    return sc.position, sc.label, sc.params, sc.given, sc.case, sc.run_id, sc.case_json
 
 
 def expand(spec: Spec) -> list[StudyCase]:

@@ -98,13 +98,18 @@ def with_seeds(spec: Spec, noise: Noise | None, cases: Iterable[Any]) -> Iterato
         yield from cases
         return
     for sc in cases:
-        if not is_noisy(sc.case):
-            raise spec.error(
-                noise.path,
-                f"'{sc.label}' has noise-free sensors (rig.sensors.p_noise, x_noise and "
-                "F_noise are 0): every seed would give the same run",
-            )
+        check_noisy(spec, noise, sc.label, sc.case)
         yield from _family(noise, sc)
+
+
+def check_noisy(spec: Spec, noise: Noise, label: str, case: Case) -> None:
+    """SpecError naming the noise block if the case (labelled ``label``) is noise-free."""
+    if not is_noisy(case):
+        raise spec.error(
+            noise.path,
+            f"'{label}' has noise-free sensors (rig.sensors.p_noise, x_noise and "
+            "F_noise are 0): every seed would give the same run",
+        )
 
 
 def _family(noise: Noise, sc: Any) -> Iterator[Any]:

@@ -41,6 +41,7 @@ from ehbench.core.strict import convert_field
 from ehbench.core.units import SIValue
 from ehbench.sim.case import Case, IdentityTemplate
 from ehbench.study.keys import Axis, Group, Scale, field_hints
+from ehbench.study.noise import SEED_KEY, SEED_LABEL
 from ehbench.study.sampling import Column
 
 BLOCK = 4096  #: rows made Python floats at once (memory stays flat in the group's size)
@@ -271,6 +272,16 @@ def prepare_grid(base: Case, group: Group) -> list[GridAxis] | None:
     return axes
 
 
+@dataclass(frozen=True)
+class Seeds:
+    """A grid group's noise block (:mod:`ehbench.study.noise`): each row repeated over
+    ``values`` as :func:`~ehbench.study.noise.with_seeds` repeats a case; ``check(label,
+    case)`` raises its error for a noise-free case."""
+
+    values: tuple[int, ...]
+    check: Callable[[str, Case], None]
+
+
 def grid_rows(
     base: Case,
     group: Group,
@@ -278,15 +289,18 @@ def grid_rows(
     assignments: Iterable[tuple[tuple[Axis, int], ...]],
     labels: Callable[[Axis], list[str]],
     given: Callable[[Any], Any],
-    general: Callable[[int, tuple], Row],
+    general: Callable[[int, tuple], Iterable[Row]],
+    seeds: Seeds | None = None,
 ) -> Iterator[Row]:
     """The rows of a prepared grid group (:func:`prepare_grid`), one per assignment (the
-    general path's ``(axis, value index)`` tuples, in order); ``labels(axis)`` gives the
-    label text of each of its values, ``given(value)`` a value as listed, ``general(row,
-    assignment)`` builds a row the general way (it raises the error of a refused one)."""
+    general path's ``(axis, value index)`` tuples, in order), or one per seed of each with
+    ``seeds``; ``labels(axis)`` gives the label text of each of its values,
+    ``given(value)`` a value as listed, ``general(row, assignment)`` builds an assignment's
+    rows the general way (it raises the error of a refused one)."""
     place = {id(g.axis): p for p, g in enumerate(axes)}
     texts = [labels(g.axis) for g in axes]
-    template = IdentityTemplate(base, tuple(g.axis.key for g in axes))
+    keys = tuple(g.axis.key for g in axes) + ((SEED_KEY,) if seeds else ())
+    template = IdentityTemplate(base, keys)
     sections = {g.section for g in axes}
     prefix, case_dict, orders = f"{group.name}: ", base.__dict__, {}
     for row, assign in enumerate(assignments):
@@ -302,10 +316,29 @@ def grid_rows(
         try:
             state = _assigned(case_dict, sections, ((axes[p], values[p]) for p in orders[present]))
         except (ValueError, TypeError):  # the general path says why, as it always did
-            yield general(row, assign)
+            yield from general(row, assign)
             continue
         label = prefix + ", ".join(texts[p][j] for p, j in idx)
         params = tuple((a.key, values[p]) for (a, _), (p, _) in zip(assign, idx, strict=True))
         shown = tuple((a.key, given(a.values[j])) for a, j in assign)
+        case = _new_case(case_dict, state, label)
+        if seeds:
+            yield from _seeded(seeds, template, (row, label, params, shown, case), values)
+            continue
         run_id, case_json = template.identity(values, label)
-        yield row, label, params, shown, _new_case(case_dict, state, label), run_id, case_json
+        yield row, label, params, shown, case, run_id, case_json
+
+
+def _seeded(seeds: Seeds, template: IdentityTemplate, family: tuple, values: list) -> Iterator:
+    """The rows of one family, as :func:`ehbench.study.noise.with_seeds` makes them: the
+    case with ``sim.seed`` set (``dataclasses.replace`` of its sim) and the label, position,
+    params and given of each seed; the run id and JSON from the template, the seed cut in."""
+    row, label, params, given, case = family
+    seeds.check(label, case)
+    n = len(seeds.values)
+    for k, s in enumerate(seeds.values):
+        name = f"{label}{SEED_LABEL}{s}"
+        new = _new_case(case.__dict__, {"sim": _set(case.sim, "seed", s)}, name)
+        run_id, case_json = template.identity([*values, s], name)
+        seed = ((SEED_KEY, s),)
+        yield row * n + k, name, (*params, *seed), (*given, *seed), new, run_id, case_json
