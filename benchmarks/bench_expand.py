@@ -5,7 +5,8 @@ of REPEAT each [us per case]. Printed, not asserted.
 
 Specs: the 200-case grid of ``bench_study`` (10 k_o values x 20 beta_e factors), the
 paper's experiments (``experiments/robustness.yaml``: 532 cases, 448 of them noise seeds,
-which both paths build the same way) and ``experiments/claims_map.yaml`` (1020 cases in 340
+made with the grid's rows on the fast path, by one template per case on the general one)
+and ``experiments/claims_map.yaml`` (1020 cases in 340
 small groups, so a group's base and template weigh), and ``experiments/mc.yaml`` (200 Monte
 Carlo cases). The load average is printed with the figures.
 """

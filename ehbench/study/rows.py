@@ -25,7 +25,8 @@ field's bounds; each row (the general path's assignments, in order) sets its abs
 then its factors. Its label texts and given values come from the general path's own
 functions. A group with a structural key (its values have their own bases), a key that is
 not a real-valued field or a value refused goes the general way whole; a row a cross-field
-check refuses goes it alone.
+check refuses goes it alone. A noise block's seeds (:class:`Seeds`) are made with the rows,
+the seed one more slot of the template.
 """
 
 from __future__ import annotations
