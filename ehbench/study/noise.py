@@ -14,7 +14,8 @@ noise-free (``rig.sensors.p_noise``, ``x_noise`` and ``F_noise`` all 0): every s
 give the same run, so the block can only be a mistake (quantisation alone is deterministic).
 
 :func:`with_seeds` works on any iterable of cases and yields lazily, so it composes with a
-streaming expansion.
+streaming expansion. A grid group's fast path (:mod:`ehbench.study.rows`) makes the same runs
+with its rows (tests/test_expand_fast.py compares the two).
 """
 
 from __future__ import annotations
