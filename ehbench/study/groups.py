@@ -23,6 +23,7 @@ and line.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 import json
 import math
@@ -48,7 +49,7 @@ from ehbench.study.keys import (
     nested,
     parse_set,
 )
-from ehbench.study.noise import parse_noise, seed_count, with_seeds
+from ehbench.study.noise import Noise, check_noisy, parse_noise, seed_count, with_seeds
 from ehbench.study.sampling import parse_sampled_group, sampled_count
 from ehbench.study.spec import MAX_CASES, Spec  # noqa: F401 - MAX_CASES: re-exported
 
@@ -324,33 +325,70 @@ def iter_expand(spec: Spec) -> Iterator[StudyCase]:
 
 
 def _cases(spec: Spec, blocks: dict, groups: tuple[Group, ...]) -> Iterator[StudyCase]:
+    bases: dict[str, Case] = {}  # memo of the group bases (:func:`_base`), across groups
     for group in groups:
-        bases: dict[tuple, Case] = {}  # memo: structural values -> the group's base case
+        noise = parse_noise(spec, group.name, spec.doc["groups"][group.name])
+        seeded = _grid_cases(spec, blocks, group, bases, noise) if group.design is None else None
+        if seeded is not None:  # its seeds included
+            yield from seeded
+            continue
         cases = _sampled_cases(spec, blocks, group, bases) if group.design is not None else None
         cases = cases or (
             _study_case(spec, blocks, group, position, assign, bases)
             for position, assign in enumerate(iter_assignments(group))
         )
-        yield from with_seeds(
-            spec, parse_noise(spec, group.name, spec.doc["groups"][group.name]), cases
-        )
+        yield from with_seeds(spec, noise, cases)
 
 
 def _sampled_cases(spec: Spec, blocks: dict, group: Group, bases: dict) -> Iterator | None:
     """The cases of a sampled group by :mod:`ehbench.study.rows` (the same cases as
     :func:`_study_case` gives, a few times cheaper), None where that path does not apply."""
-    bases[()] = base = group_base(spec, blocks, group, ())
+    base = _base(spec, blocks, group, (), bases)
     keys = rows.prepare(base, group)
     if keys is None:
         return None
     axes = group.axes
 
     def general(row: int) -> tuple:
-        sc = _study_case(spec, blocks, group, row, tuple((a, row) for a in axes), bases)
-        return sc.position, sc.label, sc.params, sc.given, sc.case, sc.run_id, sc.case_json
+        return _row(_study_case(spec, blocks, group, row, tuple((a, row) for a in axes), bases))
 
     name = group.name
     return (StudyCase(name, *r) for r in rows.sampled_rows(base, group, keys, general))
+
+
+def _grid_cases(
+    spec: Spec, blocks: dict, group: Group, bases: dict, noise: Noise | None = None
+) -> Iterator | None:
+    """The cases of a grid group (grid, zip, one at a time) by :mod:`ehbench.study.rows`,
+    each repeated over the seeds of ``noise`` (the same cases as :func:`_study_case` and
+    :func:`~ehbench.study.noise.with_seeds` give, a few times cheaper), None where that path
+    does not apply (a structural key: each of its values has its own base)."""
+    if not group.axes or any(a.key in STRUCTURAL for a in group.axes):
+        return None
+    base = _base(spec, blocks, group, (), bases)
+    axes = rows.prepare_grid(base, group)
+    if axes is None:
+        return None
+
+    def labels(axis: Axis) -> list[str]:
+        return _label_items(group, [(axis, j) for j in range(len(axis.values))])
+
+    def general(position: int, assign: tuple) -> list[tuple]:
+        sc = _study_case(spec, blocks, group, position, assign, bases)
+        return [_row(c) for c in with_seeds(spec, noise, [sc])]
+
+    seeds = None
+    if noise is not None:
+        check = functools.partial(check_noisy, spec, noise)
+        seeds = rows.Seeds(tuple(noise.values()), check)
+    assignments = iter_assignments(group)
+    found = rows.grid_rows(base, group, axes, assignments, labels, _given, general, seeds)
+    return (StudyCase(group.name, *r) for r in found)
+
+
+def _row(sc: StudyCase) -> tuple:
+    """A StudyCase as a row of :mod:`ehbench.study.rows` (all but its study)."""
+    return sc.position, sc.label, sc.params, sc.given, sc.case, sc.run_id, sc.case_json
 
 
 def expand(spec: Spec) -> list[StudyCase]:
@@ -375,10 +413,7 @@ def _study_case(
     bases: dict,
 ) -> StudyCase:
     struct = tuple((a, j) for a, j in assign if a.key in STRUCTURAL)
-    memo = tuple((a.key, repr(a.values[j])) for a, j in struct)
-    if memo not in bases:
-        bases[memo] = group_base(spec, blocks, group, struct)
-    case = bases[memo]
+    case = _base(spec, blocks, group, struct, bases)
     rest = [(a, j) for a, j in assign if a.key not in STRUCTURAL]
     for a, j in [p for p in rest if not isinstance(p[0].values[p[1]], Scale)]:
         case = _apply(spec, case, a, j, a.values[j])
@@ -390,6 +425,16 @@ def _study_case(
     params = tuple((a.key, _resolved(case, a, j)) for a, j in assign)
     given = tuple((a.key, _given(a.values[j])) for a, j in assign)
     return StudyCase.build(group.name, position, label, params, given, case)
+
+
+def _base(spec: Spec, blocks: dict, group: Group, struct: tuple, bases: dict) -> Case:
+    """The group's base case for its structural values (:func:`group_base`), memoised in
+    ``bases`` by what it is made of: the group's ``set`` and those values, as written (two
+    groups alike share one; an error is raised, naming its group, every time)."""
+    memo = repr((group.fixed, tuple((a.key, a.values[j]) for a, j in struct)))
+    if memo not in bases:
+        bases[memo] = group_base(spec, blocks, group, struct)
+    return bases[memo]
 
 
 def _apply(spec: Spec, case: Case, axis: Axis, j: int, value: Any) -> Case:
@@ -467,10 +512,16 @@ def _label(group: Group, assign: tuple[tuple[Axis, int], ...]) -> str:
     """'<group>: <leaf>=<value>, ...' (the full key where two axes share a leaf)."""
     if not assign:
         return group.name
+    return f"{group.name}: " + ", ".join(_label_items(group, assign))
+
+
+def _label_items(group: Group, assign: Iterable[tuple[Axis, int]]) -> list[str]:
+    """'<leaf>=<value>' of each (axis, value index) (the full key where two axes of the
+    group share a leaf)."""
     leaves = [a.key.rsplit(".", 1)[-1] for a in group.axes]
 
     def name(a: Axis) -> str:
         leaf = a.key.rsplit(".", 1)[-1]
         return leaf if leaves.count(leaf) == 1 else a.key
 
-    return f"{group.name}: " + ", ".join(f"{name(a)}={_show(a.values[j])}" for a, j in assign)
+    return [f"{name(a)}={_show(a.values[j])}" for a, j in assign]
