@@ -24,7 +24,9 @@ in one run, each beside its target. Printed, not asserted:
 - the scheduler alone: the 200 cases' chunks (the runner's sizes) in this process and on
   two loky workers through ``loky_stream`` (the runner's window), nothing expanded,
   journalled or stored, alternated, best of REPEAT each: what is left of P once tasks go
-  to worker processes and back (the warm ratio cannot beat it by much: the store only adds);
+  to worker processes and back; a warm -j 2 run does all that and more and commits after
+  its last result, so it takes at least bare_j2 + C2: the warm ratio of this scheduler
+  with a final commit cannot exceed warm_j1 / (bare_j2 + C2);
 - the ceilings of the cold ratio and the Monte Carlo share, from P and the fixed cost F of
   ``ehbench run`` (a fresh process running a one-case spec of the same base at ``-j 1``:
   interpreter, imports, spec, numba cache load, one case, the file written): a ``-j 2``
@@ -329,6 +331,8 @@ def main() -> dict[str, float]:
     fig["cold_ceiling"] = _cold_ceiling(fig["cold_j1_s"], f, pair)
     fig["cold_ceiling_free"] = _cold_ceiling(fig["cold_j1_s"], f, 2.0)
     fig["warm_ceiling"] = _warm_ceiling(fig, pair)
+    # -j 2 does what the scheduler alone does and more, and commits after its last result
+    fig["warm_ceiling_scheduler"] = fig["warm_j1_s"] / (fig["bare_j2_s"] + fig["warm_j2_commit_s"])
     print(
         f"-j2/-j1 on 200 cases, cold: {fig['cold_speedup']:.2f}x ({fig['cold_j1_s']:.2f} s / "
         f"{fig['cold_j2_s']:.2f} s; target >= {t['cold']}x; ceiling {fig['cold_ceiling']:.2f}x "
@@ -338,7 +342,8 @@ def main() -> dict[str, float]:
         f"{fig['warm_j2_s']:.2f} s; target >= {t['warm']}x; ceiling {fig['warm_ceiling']:.2f}x "
         f"from P and the final commits, {fig['warm_j2_commit_s'] * 1e3:.0f} ms at -j 2; the "
         f"scheduler alone, nothing stored: {fig['bare_speedup']:.2f}x, {fig['bare_j1_s']:.2f} s "
-        f"/ {fig['bare_j2_s']:.2f} s)\n"
+        f"/ {fig['bare_j2_s']:.2f} s, so at most {fig['warm_ceiling_scheduler']:.2f}x with "
+        "this scheduler and a final commit)\n"
         f"store overhead, -j1, traces kept (defaults): {fig['store_pct']:.1f} % of the kernel "
         f"time (compression {fig['pack_pct']:.1f} %, journal + HDF5 writes "
         f"{fig['parent_pct']:.1f} %, commits {fig['commit_pct']:.1f} %; target <= "
