@@ -113,6 +113,7 @@ def kernel_ms_per_sim_s(spec_path: Path) -> float:
 
 
 PAIR_SIMS = 150  #: simulations of the base case per process in a trial of kernel_pair
+PAIR_TIMEOUT_S = 120  #: longest wait for a trial's process [s]
 
 
 def _pair_worker(case: object, sims: int, barrier: object, out: object) -> None:
@@ -139,9 +140,11 @@ def _pair_trial(case: object, n: int) -> float:
              for _ in range(n)]  # fmt: skip
     for p in procs:
         p.start()
-    spans = [out.get() for _ in procs]
-    for p in procs:
-        p.join()
+    try:  # a child that died never puts its span: an error, not a hang
+        spans = [out.get(timeout=PAIR_TIMEOUT_S) for _ in procs]
+    finally:
+        for p in procs:
+            p.join(timeout=PAIR_TIMEOUT_S)
     return n * PAIR_SIMS / (max(e for _, e in spans) - min(s for s, _ in spans))
 
 
@@ -153,7 +156,7 @@ def kernel_pair(spec_path: Path) -> dict[str, float]:
     from ehbench.study.spec import load_spec
 
     if "fork" not in __import__("multiprocessing").get_all_start_methods():
-        return {"pair_ratio": math.nan}
+        return {"pair_ratio": math.nan, "pair_ratio_median": math.nan}
     case = load_spec(spec_path).base
     best = {1: 0.0, 2: 0.0}
     ratios = []

@@ -481,3 +481,30 @@ def test_a_row_the_fast_path_hands_over_is_built_the_general_way(tmp_path, monke
     monkeypatch.setattr(rows, "_assigned", every_other)
     _same(groups.expand(spec), ref)
     assert len(calls) > 20
+
+
+def test_a_base_is_not_shared_with_a_group_whose_values_are_only_written_alike(tmp_path):
+    """The group bases are memoised by what they are made of, typed: a frequency group's
+    computed reference values (SIValue, exempt from the plausibility check) and the same
+    numbers written in another group's ``set`` are not alike, so the written ones are
+    still checked (0.0005 Hz is below the plausible 1 mHz)."""
+    path = tmp_path / "spec.yaml"
+    path.write_text(
+        BASE.split("groups:")[0]
+        + """groups:
+  response:
+    kind: frequency_response
+    controllers: [nlc]
+    frequencies: [0.5 mHz]
+    amplitudes: [200 N]
+    mean: 4 kN
+    cycles: 1
+  user:
+    set: {reference: {kind: sine, offset: 4000.0, amplitude: 200.0, frequency: 0.0005,
+                      phase: 0.0, t0: 0.0}}
+    vary:
+      controller.kind: [nlc]
+"""
+    )
+    with pytest.raises(SpecError, match=r"groups\.user\.set\.reference: .*outside the plausible"):
+        groups.expand(load_spec(path))

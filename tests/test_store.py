@@ -918,3 +918,24 @@ def test_a_commit_of_no_runs_writes_empty_tables(tmp_path, smoke):
     with h5py.File(out, "r") as f:
         assert len(f["index"]) == 0 and len(f["metrics"]) == 0
         assert set(ALL_METRIC_KEYS) <= set(f["metrics"].dtype.names)
+
+
+@pytest.mark.parametrize(
+    "texts",
+    [['{"a": 1.5, "b": [1, 2]}', " {} ", '{"c": NaN}'], ['{"a":[1', "2]}", "{},{}"], [""]],
+    ids=["valid", "joined-valid", "empty"],
+)
+def test_a_json_column_decodes_as_json_loads_does_row_by_row(texts):
+    """read_table's column decode (ehbench.store.read._json_column) gives json.loads of
+    each text, and raises where one of them does (texts that would join into a valid
+    array of as many values included)."""
+    from ehbench.store.read import _json_column
+
+    try:
+        want = [json.loads(t) for t in texts]
+    except json.JSONDecodeError:
+        with pytest.raises(json.JSONDecodeError):
+            _json_column(texts)
+        return
+    got = _json_column(texts)
+    assert json.dumps(got) == json.dumps(want)

@@ -133,3 +133,23 @@ def test_a_kill_with_tasks_loky_has_not_queued_leaves_no_thread_traceback(monkey
     time.sleep(0.1)  # the manager thread has ended (joined by the shutdown) or raised
     assert errors == []
     assert all(f.done() for f in futures)
+
+
+def test_kill_shuts_down_even_when_the_queue_it_drains_is_not_what_it_expects():
+    """loky's work-id queue is a private attribute: if another loky version has one of
+    another kind, kill still kills (and raises nothing of its own)."""
+
+    class Odd:
+        def get(self, **_):
+            raise TypeError("not a queue.Queue")
+
+    class Executor:
+        _work_ids = Odd()
+        stopped = None
+
+        def shutdown(self, wait, kill_workers):
+            self.stopped = (wait, kill_workers)
+
+    ex = Executor()
+    loky_stream.kill(ex)
+    assert ex.stopped == (True, True)

@@ -126,15 +126,21 @@ def _strs(column: Any) -> list[str]:
     return [as_str(v) for v in column.tolist()]
 
 
+_DECODER = json.JSONDecoder()
+
+
 def _json_column(texts: list[str]) -> list[Any]:
-    """Each JSON text of a column decoded (one decode of them all as an array)."""
-    try:
-        values = json.loads(f"[{','.join(texts)}]")
-    except ValueError:
-        values = None
-    if values is None or len(values) != len(texts):
-        values = [json.loads(t) for t in texts]  # the bad one raises as it always did
-    return values
+    """Each JSON text of a column decoded, as ``json.loads`` decodes it (the decoder's own
+    scan, without the wrapper per text; a text with surrounding whitespace or anything
+    after its value goes through ``json.loads``, which raises as it always did)."""
+    out = []
+    for t in texts:
+        try:
+            value, end = _DECODER.raw_decode(t)
+        except ValueError:
+            end = -1
+        out.append(value if end == len(t) else json.loads(t))
+    return out
 
 
 def _records(index: Any, metrics: Any, keys: list[str], study: str | None) -> list[RunRecord]:

@@ -430,11 +430,23 @@ def _study_case(
 def _base(spec: Spec, blocks: dict, group: Group, struct: tuple, bases: dict) -> Case:
     """The group's base case for its structural values (:func:`group_base`), memoised in
     ``bases`` by what it is made of: the group's ``set`` and those values, as written (two
-    groups alike share one; an error is raised, naming its group, every time)."""
-    memo = repr((group.fixed, tuple((a.key, a.values[j]) for a, j in struct)))
+    groups alike share one; an error is raised, naming its group, every time). The memo
+    is typed: a computed SIValue (exempt from the plausibility check) and the same number
+    as written are not alike."""
+    memo = _typed((group.fixed, tuple((a.key, a.values[j]) for a, j in struct)))
     if memo not in bases:
         bases[memo] = group_base(spec, blocks, group, struct)
     return bases[memo]
+
+
+def _typed(value: Any) -> str:
+    """A memo key of a value as written: its repr with the type of every part in it."""
+    if isinstance(value, dict):
+        inner = ", ".join(f"{_typed(k)}: {_typed(v)}" for k, v in value.items())
+        return f"dict{{{inner}}}"
+    if isinstance(value, (list, tuple)):
+        return f"{type(value).__qualname__}[{', '.join(_typed(v) for v in value)}]"
+    return f"{type(value).__qualname__}({value!r})"
 
 
 def _apply(spec: Spec, case: Case, axis: Axis, j: int, value: Any) -> Case:

@@ -167,13 +167,17 @@ def kill(executor: Any) -> None:
     whenever a task was submitted but not yet moved (the instant after a submit, or any
     time the call queue is full). Those ids are taken out of its queue first; their futures
     are failed by the shutdown like the others."""
-    ids = getattr(executor, "_work_ids", None)
-    while ids is not None:
-        try:
-            ids.get(block=False)
-        except queue.Empty:
-            break
-    executor.shutdown(wait=True, kill_workers=True)
+    try:  # loky's own attribute: if another version has no such queue, nothing is drained
+        ids = getattr(executor, "_work_ids", None)
+        while ids is not None:
+            try:
+                ids.get(block=False)
+            except queue.Empty:
+                break
+    except Exception:  # noqa: BLE001, S110 - the shutdown below must happen whatever this did
+        pass
+    finally:
+        executor.shutdown(wait=True, kill_workers=True)
 
 
 def loky_stream(

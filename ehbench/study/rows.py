@@ -269,7 +269,10 @@ def prepare_grid(base: Case, group: Group) -> list[GridAxis] | None:
         si = _grid_si(obj, a, names, meta)
         if si is None:
             return None
-        axes.append(GridAxis(a, section, names, tuple(si), at_base, a.form == "scale"))
+        kinds = {isinstance(v, Scale) for v in a.values}
+        if len(kinds) != 1:  # factors and absolute values on one axis: the general path
+            return None
+        axes.append(GridAxis(a, section, names, tuple(si), at_base, kinds == {True}))
     return axes
 
 
