@@ -134,7 +134,7 @@ def run(
     import signal
 
     if backend == "loky" and jobs != 1:  # the workers' fork server starts while we read
-        from ehbench.study.loky_stream import start_server
+        from ehbench.study.worker_start import start_server  # no joblib, numba yet
 
         start_server()
 

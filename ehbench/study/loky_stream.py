@@ -25,11 +25,8 @@ from __future__ import annotations
 import concurrent.futures
 import dataclasses
 import functools
-import multiprocessing
-import os
 import queue
 import signal
-import sys
 from collections.abc import Callable, Generator, Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -37,6 +34,8 @@ from typing import TYPE_CHECKING, Any
 from ehbench.core.threads import ONE_THREAD
 from ehbench.sim.case import Case
 from ehbench.study.backends import windowed
+from ehbench.study.worker_start import PRELOAD, START_ENV, _owned, start_server  # noqa: F401
+from ehbench.study.worker_start import context as _context
 
 if TYPE_CHECKING:  # the spec side (pint, yaml)
     from ehbench.study.options import RunOptions
@@ -53,38 +52,6 @@ def _worker_init() -> None:
 
 def _wait_cf(pending: list[Any], timeout: float) -> None:
     concurrent.futures.wait(pending, timeout=timeout, return_when="FIRST_COMPLETED")
-
-
-START_ENV = "EHBENCH_WORKER_START"  #: "forkserver", "loky", or unset (see the module doc)
-PRELOAD = "ehbench.study.worker_preload"  #: what the fork server imports for its workers
-_owned = {"process": False}  # set by start_server: ehbench run owns this process
-
-
-def _context() -> Any:
-    """The multiprocessing context of the workers: a fork server preloading PRELOAD, or
-    None (loky's own start method: a fresh interpreter per worker); see the module doc."""
-    method = os.environ.get(START_ENV, "")
-    wanted = method == "forkserver" or (
-        method != "loky" and _owned["process"] and sys.platform.startswith("linux")
-    )
-    if not wanted or "forkserver" not in multiprocessing.get_all_start_methods():
-        return None
-    ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload([PRELOAD])
-    return ctx
-
-
-def start_server() -> None:
-    """Called by ``ehbench run`` first thing when it may use loky workers: the command owns
-    this process, so its workers may come from the fork server (:func:`_context`), which
-    starts now: its preload (about 0.9 s of CPU on another core) then runs while this
-    process reads and expands the spec instead of after it. If the run then stays in this
-    process, the idle server exits with it."""
-    _owned["process"] = True
-    if _context() is not None:
-        from multiprocessing import forkserver
-
-        forkserver.ensure_running()
 
 
 def _executor(n_jobs: int) -> Any:
