@@ -153,9 +153,11 @@ def kernel_pair(spec_path: Path) -> dict[str, float]:
     the base case at once over that of one, alternated, best of 2 x REPEAT each (the
     statistic of the speed-ups). No scheduler, store or parent in the way: the ceiling of
     every -j2/-j1 ratio of kernel-bound work on this machine (2.0 on two free cores)."""
+    import multiprocessing
+
     from ehbench.study.spec import load_spec
 
-    if "fork" not in __import__("multiprocessing").get_all_start_methods():
+    if "fork" not in multiprocessing.get_all_start_methods():
         return {"pair_ratio": math.nan, "pair_ratio_median": math.nan}
     case = load_spec(spec_path).base
     best = {1: 0.0, 2: 0.0}

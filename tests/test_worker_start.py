@@ -12,7 +12,7 @@ import sys
 
 import pytest
 
-from ehbench.study import loky_stream
+from ehbench.study import loky_stream, worker_start
 
 
 def _origin() -> tuple[int, bool, str]:
@@ -25,8 +25,8 @@ def _origin() -> tuple[int, bool, str]:
     "forkserver" not in multiprocessing.get_all_start_methods(), reason="no fork server"
 )
 def test_workers_are_forked_from_a_preloaded_server(monkeypatch):
-    monkeypatch.setenv(loky_stream.START_ENV, "forkserver")
-    assert loky_stream._context() is not None
+    monkeypatch.setenv(worker_start.START_ENV, "forkserver")
+    assert worker_start.context() is not None
     executor = loky_stream._executor(2)
     ppid, preloaded, omp = executor.submit(_origin).result(timeout=120)
     assert ppid != os.getpid()  # a child of the fork server, not of this process
@@ -36,19 +36,19 @@ def test_workers_are_forked_from_a_preloaded_server(monkeypatch):
 def test_the_start_method(monkeypatch):
     """Loky's own start for a library call, the fork server once the command owns the
     process (Linux), either one by the environment."""
-    monkeypatch.delenv(loky_stream.START_ENV, raising=False)
-    monkeypatch.setitem(loky_stream._owned, "process", False)
-    assert loky_stream._context() is None
-    monkeypatch.setitem(loky_stream._owned, "process", True)
-    owned = loky_stream._context()
+    monkeypatch.delenv(worker_start.START_ENV, raising=False)
+    monkeypatch.setitem(worker_start._owned, "process", False)
+    assert worker_start.context() is None
+    monkeypatch.setitem(worker_start._owned, "process", True)
+    owned = worker_start.context()
     linux = sys.platform.startswith("linux")
     has = "forkserver" in multiprocessing.get_all_start_methods()
     assert (owned is not None) == (linux and has)
-    monkeypatch.setenv(loky_stream.START_ENV, "loky")
-    assert loky_stream._context() is None
-    monkeypatch.setenv(loky_stream.START_ENV, "forkserver")
-    monkeypatch.setitem(loky_stream._owned, "process", False)
-    ctx = loky_stream._context()
+    monkeypatch.setenv(worker_start.START_ENV, "loky")
+    assert worker_start.context() is None
+    monkeypatch.setenv(worker_start.START_ENV, "forkserver")
+    monkeypatch.setitem(worker_start._owned, "process", False)
+    ctx = worker_start.context()
     assert (ctx is not None) == has and (ctx is None or ctx.get_start_method() == "forkserver")
 
 
@@ -78,7 +78,7 @@ def test_a_library_run_leaves_the_processs_fork_server_alone(tmp_path):
     root = Path(__file__).resolve().parents[1]
     script = tmp_path / "user.py"
     script.write_text(USER_POOL)
-    env = {k: v for k, v in os.environ.items() if k != loky_stream.START_ENV}
+    env = {k: v for k, v in os.environ.items() if k != worker_start.START_ENV}
     env["PYTHONPATH"] = str(root)
     done = subprocess.run(
         [sys.executable, str(script), str(root / "experiments" / "smoke.yaml"),

@@ -8,13 +8,14 @@ that (imports, then simulates a few samples of the study's base case, which load
 kernels), so that the workers get ready in parallel with the parent's expansion instead of
 after it. :func:`loky_stream` then reuses the same executor (same arguments: no restart).
 
-When ``ehbench run`` owns the process (:func:`start_server`) on Linux, the workers are
-forked from a fork server that has imported :mod:`ehbench.study.worker_preload` (the modules
-a chunk needs, numba's lowering registries loaded): the server pays those 0.8-0.9 s of CPU
-once, each worker forked from it almost nothing. multiprocessing has one fork server per
-process, and the preload (with its stub of the main-module fix-up) would reach any other
-forkserver pool of the process, so a library call (``run_study`` from a script or a
-notebook) keeps loky's own start method: each worker a fresh interpreter.
+When ``ehbench run`` owns the process (:func:`~ehbench.study.worker_start.start_server`)
+on Linux, the workers are forked from a fork server that has imported
+:mod:`ehbench.study.worker_preload` (the modules a chunk needs, numba's lowering registries
+loaded): the server pays those 0.8-0.9 s of CPU once, each worker forked from it almost
+nothing. multiprocessing has one fork server per process, and the preload (with its stub of
+the main-module fix-up) would reach any other forkserver pool of the process, so a library
+call (``run_study`` from a script or a notebook) keeps loky's own start method: each worker
+a fresh interpreter.
 ``EHBENCH_WORKER_START=loky`` asks for loky's start in the command too, ``forkserver`` for
 the fork server anywhere (on another POSIX system, or in a script that starts no
 forkserver pool of its own).
@@ -34,8 +35,7 @@ from typing import TYPE_CHECKING, Any
 from ehbench.core.threads import ONE_THREAD
 from ehbench.sim.case import Case
 from ehbench.study.backends import windowed
-from ehbench.study.worker_start import PRELOAD, START_ENV, _owned, start_server  # noqa: F401
-from ehbench.study.worker_start import context as _context
+from ehbench.study.worker_start import context
 
 if TYPE_CHECKING:  # the spec side (pint, yaml)
     from ehbench.study.options import RunOptions
@@ -59,7 +59,7 @@ def _executor(n_jobs: int) -> Any:
 
     return get_reusable_executor(
         max_workers=n_jobs, timeout=EXECUTOR_TIMEOUT_S, initializer=_worker_init,
-        env=ONE_THREAD, context=_context(),
+        env=ONE_THREAD, context=context(),
     )  # fmt: skip
 
 
