@@ -1,6 +1,72 @@
-"""``python -m ehbench``: the same command line as the ``ehbench`` script (ehbench.cli)."""
+"""The ``ehbench`` script and ``python -m ehbench``: the command line of :mod:`ehbench.cli`.
 
-from ehbench.cli import main
+Before it imports the command line (typer, click and the command modules: 0.2-0.3 s), it
+reads from the arguments whether they ask for a ``run`` on loky workers
+(:func:`wants_workers`) and if so starts the workers' fork server at once
+(:func:`ehbench.study.worker_start.start_server`), so that the server's preload (numpy,
+scipy, the compiler and its registries: about 0.9 s of CPU on the other core) begins that much
+earlier. ``ehbench run`` itself calls ``start_server`` again, which then finds the server
+running; with arguments this reading does not recognise, the server starts there, as it
+did before.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+
+def _last(args: Sequence[str], names: tuple[str, ...]) -> str | None:
+    """The value of the last of the options ``names`` (``-j N``, ``-jN``, ``--jobs N``,
+    ``--jobs=N``) among ``args`` as click reads them: the last one given wins; ``""`` for
+    an option with nothing after it; None if none is given."""
+    value = None
+    for k, tok in enumerate(args):
+        if tok in names:
+            value = args[k + 1] if k + 1 < len(args) else ""
+        for name in names:
+            if name.startswith("--") and tok.startswith(name + "="):
+                value = tok[len(name) + 1 :]
+            elif not name.startswith("--") and tok.startswith(name) and len(tok) > len(name):
+                value = tok[len(name) :]
+    return value
+
+
+def wants_workers(argv: Sequence[str]) -> bool:
+    """Whether ``ehbench <argv>`` is a ``run`` that may use loky workers: the condition
+    under which :func:`ehbench.cli.studies.run` starts the fork server (backend ``loky``
+    and ``-j`` not 1). False whenever the arguments are not plain (a help request, a ``-j``
+    that is not an integer, a ``--``): the command then decides, as before."""
+    if not argv or argv[0] != "run":
+        return False
+    args = list(argv[1:])
+    if "--" in args or "-h" in args or "--help" in args:  # not a plain run
+        return False
+    jobs = _last(args, ("-j", "--jobs"))
+    backend = _last(args, ("--backend",))
+    try:
+        n = 0 if jobs is None else int(jobs)
+    except ValueError:
+        return False
+    return n != 1 and (backend is None or backend == "loky")
+
+
+def main() -> Any:
+    """Console entry point: one BLAS thread set (the fork server inherits this process's
+    environment, as the workers do), the fork server started if the arguments ask for
+    workers, then the command line."""
+    from ehbench.core.threads import one_thread
+
+    one_thread()
+    if wants_workers(sys.argv[1:]):
+        from ehbench.study.worker_start import start_server
+
+        start_server()
+    from ehbench.cli import main as cli_main
+
+    return cli_main()
+
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -10,7 +10,9 @@ Modules by command group: :mod:`~ehbench.cli._app` (the app, the shared options)
 :mod:`~ehbench.cli.single` (simulate, tune, identify), :mod:`~ehbench.cli.studies`
 (validate, run, analyse), :mod:`~ehbench.cli.results` (metrics, show, report),
 :mod:`~ehbench.cli.diff`, :mod:`~ehbench.cli.checks` (onset, regress, baseline). The entry
-points are ``ehbench.cli:app`` and ``ehbench.cli:main``; docs/cli.md lists the commands.
+points are ``ehbench.cli:app`` and ``ehbench.cli:main``, reached from the ``ehbench`` script
+through :mod:`ehbench.__main__` (which may start the workers' fork server first); docs/cli.md
+lists the commands.
 """
 
 from ehbench.cli import _threads  # noqa: F401, I001 - first: before numpy is imported

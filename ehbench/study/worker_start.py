@@ -1,10 +1,12 @@
-"""How the loky workers of this machine start, decided without importing joblib or numba:
-from a fork server that preloads :mod:`ehbench.study.worker_preload`, or loky's own way (a
-fresh interpreter per worker); see :mod:`ehbench.study.loky_stream`.
+"""How the loky workers of this machine start, decided without importing joblib or the
+compiler: from a fork server that preloads :mod:`ehbench.study.worker_preload`, or loky's
+own way (a fresh interpreter per worker); see :mod:`ehbench.study.loky_stream`.
 
-``ehbench run`` calls :func:`start_server` as the first thing it does, before it imports
-the rest of the study side (joblib, h5py, numba: about 0.15-0.3 s), so that the server's
-preload runs on the other core while this process imports, reads and expands.
+The ``ehbench`` script (:mod:`ehbench.__main__`) calls :func:`start_server` before it
+imports its command line when its arguments ask for a ``run`` on loky workers, and
+``ehbench run`` calls it again first thing (before joblib, h5py and the compiler are
+imported), so that the server's preload runs on the other core while this process imports,
+reads and expands.
 """
 
 from __future__ import annotations
@@ -35,7 +37,8 @@ def context() -> Any:
 
 
 def start_server() -> None:
-    """Called by ``ehbench run`` first thing when it may use loky workers: the command owns
+    """Called by the ``ehbench`` script and ``ehbench run`` first thing when they may use loky
+    workers (a second call finds the server running): the command owns
     this process, so its workers may come from the fork server (:func:`context`), which
     starts now: its preload (about 0.9 s of CPU on another core) then runs while this
     process imports, reads and expands the spec instead of after it. If the run then stays
