@@ -5,9 +5,10 @@ in one run, each beside its target. Printed, not asserted:
   10 RK4 substeps) in this process, best of 20 [ms per simulated second];
 - ``-j 2`` / ``-j 1`` speed-up on the 200 cases of ``bench_study``: *cold* (``ehbench run``
   in a fresh process: interpreter, imports, worker start and numba cache load included) and
-  *warm* (``run_study`` in this process after a warm-up, loky's workers loaded); the -j 1
-  and -j 2 runs alternate and each figure is the best of its repeats (targets >= 1.6x cold,
-  >= 1.85x warm);
+  *warm* (``run_study`` in this process after a warm-up, loky's workers loaded), in
+  PAIRS adjacent (-j 1, -j 2) pairs whose order alternates: the median of the pairs' ratios
+  (the statistic a target is judged on: docs/performance.md, "Which statistic") and the
+  best-of ratio (targets >= 1.6x cold, >= 1.85x warm);
 - store overhead of the warm -j 1 run at the defaults (traces kept): compression in the
   worker + journal and HDF5 writes in the parent + commits, as % of the summed kernel time
   (target <= 10 %);
@@ -15,7 +16,7 @@ in one run, each beside its target. Printed, not asserted:
   none``), ``ehbench run -j 2`` in a fresh process: cases/s end to end and as % of twice the
   single-core ``evaluate`` throughput (target >= 90 %);
 - what two cores give the kernel alone, P: the throughput of two forked processes
-  simulating the base case at once over that of one, alternated, best of 2 x REPEAT each (no
+  simulating the base case at once over that of one, 2 x REPEAT pairs: median and best-of (no
   scheduler, store or parent process; 2.0 on two free cores; on a virtual machine whose two
   vCPUs share a physical core, or a busy host, less): no -j 2 of kernel-bound work can beat
   it; the warm ratio's ceiling is warm_j1 / (C2 + (warm_j1 - C1) / P), everything of the
@@ -23,7 +24,7 @@ in one run, each beside its target. Printed, not asserted:
   its last result, both workers idle) added;
 - the scheduler alone: the 200 cases' chunks (the runner's sizes) in this process and on
   two loky workers through ``loky_stream`` (the runner's window), nothing expanded,
-  journalled or stored, alternated, best of REPEAT each: what is left of P once tasks go
+  journalled or stored, in PAIRS pairs (median and best-of): what is left of P once tasks go
   to worker processes and back; a warm -j 2 run does all that and more and commits after
   its last result, so it takes at least bare_j2 + C2: the warm ratio of this scheduler
   with a final commit cannot exceed warm_j1 / (bare_j2 + C2);
@@ -39,7 +40,9 @@ in one run, each beside its target. Printed, not asserted:
   whole and the first EXPAND_BUILT cases are built, the generator holding one at a time:
   ``EHBENCH_EXPAND_ALL=1`` builds all 1e6, about ten minutes); target: within 50 MB.
 
-``EHBENCH_SPEED_REPEAT`` (default 3) sets the repeats. The load average is printed: on a
+``EHBENCH_SPEED_REPEAT`` (default 3) sets the repeats (and the least number of pairs). Every
+ceiling is computed from P's median (the statistic of the ratios it bounds) and printed from
+P's best-of too. The load average is printed: on a
 shared machine the speed-ups are those of the cores this process actually got.
 """
 
@@ -48,11 +51,14 @@ from __future__ import annotations
 import json
 import math
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -63,6 +69,8 @@ import bench_scale  # noqa: E402 - the Monte Carlo spec and its fresh-process ru
 import bench_study  # noqa: E402 - the 200-case spec and its cold / warm runners
 
 REPEAT = int(os.environ.get("EHBENCH_SPEED_REPEAT", "3"))
+#: adjacent (-j 1, -j 2) pairs of the cold and the warm runs and of the scheduler alone
+PAIRS = {"cold": max(REPEAT, 5), "warm": max(REPEAT, 9), "bare": max(REPEAT, 9)}
 MC_CASES = 10_000
 EXPAND_SIZES = (10_000, 1_000_000)
 EXPAND_BUILT = 20_000  #: cases built of the 1e6 expansion (all with EHBENCH_EXPAND_ALL=1)
@@ -162,12 +170,14 @@ def kernel_pair(spec_path: Path) -> dict[str, float]:
     case = load_spec(spec_path).base
     best = {1: 0.0, 2: 0.0}
     ratios = []
-    for _ in range(2 * REPEAT):
-        one, two = _pair_trial(case, 1), _pair_trial(case, 2)
+    for k in range(2 * REPEAT):
+        if k % 2:
+            two, one = _pair_trial(case, 2), _pair_trial(case, 1)
+        else:
+            one, two = _pair_trial(case, 1), _pair_trial(case, 2)
         best[1], best[2] = max(best[1], one), max(best[2], two)
         ratios.append(two / one)
-    ratios.sort()
-    return {"pair_ratio": best[2] / best[1], "pair_ratio_median": ratios[len(ratios) // 2]}
+    return {"pair_ratio": best[2] / best[1], "pair_ratio_median": statistics.median(ratios)}
 
 
 def scheduler_alone(spec: object) -> dict[str, float]:
@@ -184,54 +194,94 @@ def scheduler_alone(spec: object) -> dict[str, float]:
     largest = resolve_chunk(0, [c for _, c in items], 2)
     chunks = split(items, chunk_sizes(len(items), largest, 2, False))
     traces = TraceOptions()
-    best = {1: math.inf, 2: math.inf}
     for _ in loky_stream(run_chunk, ((c, traces, True) for c in chunks[:2]), 2):
         pass  # the workers started and loaded
-    for _ in range(REPEAT):
-        t0 = time.perf_counter()
+
+    def one() -> None:
         for chunk in chunks:
             run_chunk(chunk, traces)
-        best[1] = min(best[1], time.perf_counter() - t0)
-        t0 = time.perf_counter()
+
+    def two() -> None:
         for _ in loky_stream(run_chunk, ((c, traces, True) for c in chunks), 2):
             pass
-        best[2] = min(best[2], time.perf_counter() - t0)
-    return {"bare_j1_s": best[1], "bare_j2_s": best[2], "bare_speedup": best[1] / best[2]}
+
+    b1, b2, med = _paired(one, two, PAIRS["bare"])
+    return {"bare_j1_s": b1, "bare_j2_s": b2, "bare_speedup": b1 / b2, "bare_speedup_median": med}
 
 
-def speedups(spec_path: Path, tmp: Path) -> dict[str, float]:
-    """Cold and warm -j1 / -j2 walls, alternated, best of REPEAT each; the warm -j1 run's
+def _rounds(runs: list[Callable[[], object]], n: int) -> list[list[float]]:
+    """Walls [s] of ``n`` rounds of the runs back to back, the order reversed every other
+    round (a drift of the machine's speed then weighs on every run alike): ``walls[i][k]``
+    of run i in round k."""
+    walls: list[list[float]] = [[] for _ in runs]
+    for k in range(n):
+        order = range(len(runs)) if k % 2 == 0 else reversed(range(len(runs)))
+        for i in order:
+            t0 = time.perf_counter()
+            runs[i]()
+            walls[i].append(time.perf_counter() - t0)
+    return walls
+
+
+def _paired(
+    one: Callable[[], object], two: Callable[[], object], n: int
+) -> tuple[float, float, float]:
+    """``n`` rounds of ``one()`` and ``two()`` (:func:`_rounds`): (best of one [s], best of
+    two [s], median of the rounds' ratios one / two)."""
+    w1, w2 = _rounds([one, two], n)
+    return min(w1), min(w2), statistics.median(a / b for a, b in zip(w1, w2, strict=True))
+
+
+def speedups(spec_path: Path, tmp: Path, pair: float) -> dict[str, float]:
+    """Cold and warm -j1 / -j2 walls in rounds (:func:`_rounds`): the median of the rounds'
+    ratios and the best-of ratio, and each ratio's ceiling from the same rounds' walls and
+    ``pair`` (P); the cold rounds also run the one-case spec (F); the best warm -j1 run's
     store overhead."""
     from ehbench.study.runner import RunOptions, run_study
     from ehbench.study.spec import load_spec
 
     spec = load_spec(spec_path)
-    cold = {1: math.inf, 2: math.inf}
-    for _ in range(REPEAT):
-        for j in (1, 2):
-            cold[j] = min(cold[j], bench_study._cold(spec_path, tmp / f"c{j}.h5", j, repeat=1))
-    warm: dict[int, tuple[float, object]] = {1: (math.inf, None), 2: (math.inf, None)}
+    one_case = one_case_spec(bench_study.SPEC, "bench", tmp)
+    c1, c2, f = _rounds(
+        [
+            lambda: bench_study._cold(spec_path, tmp / "c1.h5", 1, repeat=1),
+            lambda: bench_study._cold(spec_path, tmp / "c2.h5", 2, repeat=1),
+            lambda: bench_study._cold(one_case, tmp / "one_bench.h5", 1, repeat=1),
+        ],
+        PAIRS["cold"],
+    )
+    warm: dict[int, list[tuple[float, Any]]] = {1: [], 2: []}
     for j in (1, 2):  # warm-ups: numba loaded here, loky's workers started
         run_study(spec, tmp / f"w{j}.h5", RunOptions(n_jobs=j, force=True))
-    for _ in range(REPEAT):
-        for j in (1, 2):
-            t0 = time.perf_counter()
-            s = run_study(spec, tmp / f"w{j}.h5", RunOptions(n_jobs=j, force=True))
-            wall = time.perf_counter() - t0
-            if wall < warm[j][0]:
-                warm[j] = (wall, s)
-    s1 = warm[1][1]
-    store = s1.pack_s + s1.parent_s + s1.commit_s  # type: ignore[attr-defined]
-    bare = scheduler_alone(spec)
+
+    def warm_run(j: int) -> None:
+        t0 = time.perf_counter()
+        s = run_study(spec, tmp / f"w{j}.h5", RunOptions(n_jobs=j, force=True))
+        warm[j].append((time.perf_counter() - t0, s))
+
+    _rounds([lambda: warm_run(1), lambda: warm_run(2)], PAIRS["warm"])
+    w1, w2 = warm[1], warm[2]
+    best1, best2 = min(w1, key=lambda x: x[0]), min(w2, key=lambda x: x[0])
+    s1 = best1[1]
+    store = s1.pack_s + s1.parent_s + s1.commit_s
+    med = statistics.median
+    rounds = list(zip(w1, w2, strict=True))
     return {
-        **bare,
-        "cold_j1_s": cold[1], "cold_j2_s": cold[2], "cold_speedup": cold[1] / cold[2],
-        "warm_j1_s": warm[1][0], "warm_j2_s": warm[2][0], "warm_speedup": warm[1][0] / warm[2][0],
-        "warm_j1_commit_s": s1.commit_s, "warm_j2_commit_s": warm[2][1].commit_s,  # type: ignore[attr-defined]
-        "store_pct": 100 * store / s1.kernel_s,  # type: ignore[attr-defined]
-        "pack_pct": 100 * s1.pack_s / s1.kernel_s,  # type: ignore[attr-defined]
-        "parent_pct": 100 * s1.parent_s / s1.kernel_s,  # type: ignore[attr-defined]
-        "commit_pct": 100 * s1.commit_s / s1.kernel_s,  # type: ignore[attr-defined]
+        **scheduler_alone(spec),
+        "cold_j1_s": min(c1), "cold_j2_s": min(c2), "cold_speedup": min(c1) / min(c2),
+        "cold_speedup_median": med(a / b for a, b in zip(c1, c2, strict=True)),
+        "fixed_s": min(f),
+        "cold_ceiling": med(_cold_ceiling(a, b, pair) for a, b in zip(c1, f, strict=True)),
+        "cold_ceiling_free": med(_cold_ceiling(a, b, 2.0) for a, b in zip(c1, f, strict=True)),
+        "warm_j1_s": best1[0], "warm_j2_s": best2[0], "warm_speedup": best1[0] / best2[0],
+        "warm_speedup_median": med(a[0] / b[0] for a, b in rounds),
+        "warm_ceiling": med(_warm_ceiling(a[0], a[1].commit_s, b[1].commit_s, pair)
+                            for a, b in rounds),
+        "warm_j1_commit_s": s1.commit_s, "warm_j2_commit_s": best2[1].commit_s,
+        "store_pct": 100 * store / s1.kernel_s,
+        "pack_pct": 100 * s1.pack_s / s1.kernel_s,
+        "parent_pct": 100 * s1.parent_s / s1.kernel_s,
+        "commit_pct": 100 * s1.commit_s / s1.kernel_s,
     }  # fmt: skip
 
 
@@ -239,10 +289,9 @@ ONE_CASE = {"bench": ("      controller.k_o:", "      controller.k_o: [750]\n"),
             "scale": ("    n: ", "    n: 1\n")}  # fmt: skip
 
 
-def fixed_cost_s(spec_text: str, name: str, tmp: Path) -> float:
-    """Best wall of ``ehbench run -j 1`` in a fresh process on a one-case version of the
-    spec (the first line starting with ONE_CASE[name][0] replaced, the rest of a grid's
-    axes dropped): what a run costs whatever its number of cases [s]."""
+def one_case_spec(spec_text: str, name: str, tmp: Path) -> Path:
+    """A one-case version of the spec (the first line starting with ONE_CASE[name][0]
+    replaced, the rest of a grid's axes dropped), written into ``tmp``."""
     key, line = ONE_CASE[name]
     lines = spec_text.splitlines(keepends=True)
     k = next(i for i, s in enumerate(lines) if s.startswith(key))
@@ -251,6 +300,13 @@ def fixed_cost_s(spec_text: str, name: str, tmp: Path) -> float:
         del lines[k + 1 :]
     path = tmp / f"one_{name}.yaml"
     path.write_text("".join(lines))
+    return path
+
+
+def fixed_cost_s(spec_text: str, name: str, tmp: Path) -> float:
+    """Best wall of ``ehbench run -j 1`` in a fresh process on a one-case version of the
+    spec (:func:`one_case_spec`): what a run costs whatever its number of cases [s]."""
+    path = one_case_spec(spec_text, name, tmp)
     best = math.inf
     for _ in range(REPEAT):
         best = min(best, bench_study._cold(path, tmp / f"one_{name}.h5", 1, repeat=1))
@@ -279,11 +335,10 @@ def _mc_ceiling(fixed: float, n: int, k: float, pair: float) -> float:
     return 100 * n / (2 * k * (fixed + n / (pair * k)))
 
 
-def _warm_ceiling(fig: dict[str, float], pair: float) -> float:
-    """The warm ratio's ceiling: everything of the -j 1 run but its final commit sped up by
-    ``pair``, the -j 2 run's own final commit (after its last result: both workers idle)
-    added."""
-    j1, c1, c2 = fig["warm_j1_s"], fig["warm_j1_commit_s"], fig["warm_j2_commit_s"]
+def _warm_ceiling(j1: float, c1: float, c2: float, pair: float) -> float:
+    """The warm ratio's ceiling: everything of the -j 1 run (wall ``j1``) but its final
+    commit ``c1`` sped up by ``pair``, the -j 2 run's own final commit ``c2`` (after its
+    last result: both workers idle) added."""
     return j1 / (c2 + (j1 - c1) / pair)
 
 
@@ -320,35 +375,38 @@ def main() -> dict[str, float]:
     spec_path.write_text(bench_study.SPEC)
     t = TARGETS
     fig: dict[str, float] = {"load_before": os.getloadavg()[0]}
-    print(f"load average {fig['load_before']:.2f} on {os.cpu_count()} cpus; best of {REPEAT}")
+    print(
+        f"load average {fig['load_before']:.2f} on {os.cpu_count()} cpus; ratios: the median "
+        "over adjacent -j1/-j2 pairs (order alternating; the statistic a target is judged "
+        "on, docs/performance.md), then the best-of ratio"
+    )
     fig["kernel_ms_per_sim_s"] = kernel_ms_per_sim_s(spec_path)
     print(f"kernel: {fig['kernel_ms_per_sim_s']:.2f} ms per simulated second", flush=True)
     fig.update(kernel_pair(spec_path))
-    pair = fig["pair_ratio"]
+    pair, pair_med = fig["pair_ratio"], fig["pair_ratio_median"]
     print(
-        f"kernel alone in two processes at once: {pair:.2f}x the throughput of one (median "
-        f"{fig['pair_ratio_median']:.2f}x; 2.00x on two free cores): P, the ceiling of the "
-        "-j2/-j1 ratios below",
+        f"kernel alone in two processes at once: {pair_med:.2f}x the throughput of one "
+        f"({2 * REPEAT} pairs; best-of {pair:.2f}x; 2.00x on two free cores): P, the ceiling "
+        "of the -j2/-j1 ratios below",
         flush=True,
     )
-    fig.update(speedups(spec_path, tmp))
-    fig["fixed_s"] = f = fixed_cost_s(bench_study.SPEC, "bench", tmp)
-    fig["cold_ceiling"] = _cold_ceiling(fig["cold_j1_s"], f, pair)
-    fig["cold_ceiling_free"] = _cold_ceiling(fig["cold_j1_s"], f, 2.0)
-    fig["warm_ceiling"] = _warm_ceiling(fig, pair)
+    fig.update(speedups(spec_path, tmp, pair_med))
     # -j 2 does what the scheduler alone does and more, and commits after its last result
     fig["warm_ceiling_scheduler"] = fig["warm_j1_s"] / (fig["bare_j2_s"] + fig["warm_j2_commit_s"])
     print(
-        f"-j2/-j1 on 200 cases, cold: {fig['cold_speedup']:.2f}x ({fig['cold_j1_s']:.2f} s / "
-        f"{fig['cold_j2_s']:.2f} s; target >= {t['cold']}x; ceiling {fig['cold_ceiling']:.2f}x "
-        f"from P and the {fig['fixed_s']:.2f} s fixed cost of a one-case run, "
+        f"-j2/-j1 on 200 cases, cold: {fig['cold_speedup_median']:.2f}x ({PAIRS['cold']} pairs; "
+        f"best-of {fig['cold_speedup']:.2f}x, {fig['cold_j1_s']:.2f} s / {fig['cold_j2_s']:.2f} "
+        f"s); target >= {t['cold']}x; ceiling {fig['cold_ceiling']:.2f}x from P and the fixed "
+        f"cost F of a one-case run, run in each round (best F {fig['fixed_s']:.2f} s; "
         f"{fig['cold_ceiling_free']:.2f}x at P = 2)\n"
-        f"-j2/-j1 on 200 cases, warm: {fig['warm_speedup']:.2f}x ({fig['warm_j1_s']:.2f} s / "
-        f"{fig['warm_j2_s']:.2f} s; target >= {t['warm']}x; ceiling {fig['warm_ceiling']:.2f}x "
-        f"from P and the final commits, {fig['warm_j2_commit_s'] * 1e3:.0f} ms at -j 2; the "
-        f"scheduler alone, nothing stored: {fig['bare_speedup']:.2f}x, {fig['bare_j1_s']:.2f} s "
-        f"/ {fig['bare_j2_s']:.2f} s, so at most {fig['warm_ceiling_scheduler']:.2f}x with "
-        "this scheduler and a final commit)\n"
+        f"-j2/-j1 on 200 cases, warm: {fig['warm_speedup_median']:.2f}x ({PAIRS['warm']} pairs; "
+        f"best-of {fig['warm_speedup']:.2f}x, {fig['warm_j1_s']:.2f} s / {fig['warm_j2_s']:.2f} "
+        f"s); target >= {t['warm']}x; ceiling {fig['warm_ceiling']:.2f}x from P and the final "
+        f"commits, {fig['warm_j2_commit_s'] * 1e3:.0f} ms at -j 2 (median over the rounds)\n"
+        f"the scheduler alone, nothing stored: {fig['bare_speedup_median']:.2f}x "
+        f"({PAIRS['bare']} pairs; best-of {fig['bare_speedup']:.2f}x, {fig['bare_j1_s']:.2f} s "
+        f"/ {fig['bare_j2_s']:.2f} s), so a warm run with a final commit at most "
+        f"{fig['warm_ceiling_scheduler']:.2f}x (best-of walls) with this scheduler\n"
         f"store overhead, -j1, traces kept (defaults): {fig['store_pct']:.1f} % of the kernel "
         f"time (compression {fig['pack_pct']:.1f} %, journal + HDF5 writes "
         f"{fig['parent_pct']:.1f} %, commits {fig['commit_pct']:.1f} %; target <= "
@@ -357,14 +415,16 @@ def main() -> dict[str, float]:
     )
     fig.update(monte_carlo(tmp))
     k, fmc = fig["mc_kernel_cases_per_s"], fig["mc_fixed_s"]
-    fig["mc_ceiling_pct"] = _mc_ceiling(fmc, MC_CASES, k, pair)
+    fig["mc_ceiling_pct"] = _mc_ceiling(fmc, MC_CASES, k, pair_med)
+    fig["mc_ceiling_best_pct"] = _mc_ceiling(fmc, MC_CASES, k, pair)
     fig["mc_ceiling_free_pct"] = _mc_ceiling(fmc, MC_CASES, k, 2.0)
     print(
         f"10k Monte Carlo, metrics only, -j2 end to end: {fig['mc_cases_per_s']:.0f} cases/s "
         f"= {fig['mc_pct']:.0f} % of 2 x {k:.0f} (single core; runner's own wall "
         f"{fig['mc_runner_pct']:.0f} %; target >= {t['mc_pct']:g} %; ceiling "
         f"{fig['mc_ceiling_pct']:.0f} % from P and the {fmc:.2f} s fixed cost of a one-case "
-        f"run, {fig['mc_ceiling_free_pct']:.0f} % at P = 2)",
+        f"run, {fig['mc_ceiling_best_pct']:.0f} % from P's best-of, "
+        f"{fig['mc_ceiling_free_pct']:.0f} % at P = 2)",
         flush=True,
     )
     fig.update(expansion_memory(tmp))
