@@ -158,9 +158,10 @@ def _pair_trial(case: object, n: int) -> float:
 
 def kernel_pair(spec_path: Path) -> dict[str, float]:
     """What two cores give the kernel alone: the throughput of two processes simulating
-    the base case at once over that of one, alternated, best of 2 x REPEAT each (the
-    statistic of the speed-ups). No scheduler, store or parent in the way: the ceiling of
-    every -j2/-j1 ratio of kernel-bound work on this machine (2.0 on two free cores)."""
+    the base case at once over that of one, in 2 x REPEAT trials whose order alternates:
+    the median of the trials' ratios and the best-of ratio. No scheduler, store or parent
+    in the way: the ceiling of every -j2/-j1 ratio of kernel-bound work on this machine
+    (2.0 on two free cores)."""
     import multiprocessing
 
     from ehbench.study.spec import load_spec
@@ -183,7 +184,7 @@ def kernel_pair(spec_path: Path) -> dict[str, float]:
 def scheduler_alone(spec: object) -> dict[str, float]:
     """The 200 cases' chunks (the runner's sizes for -j 2) in this process and on two loky
     workers (``loky_stream``: the runner's window), nothing expanded, journalled or stored:
-    what the scheduler alone gets from two cores, alternated, best of REPEAT each."""
+    what the scheduler alone gets from two cores, in PAIRS["bare"] rounds (:func:`_paired`)."""
     from ehbench.store import TraceOptions
     from ehbench.study.groups import expand
     from ehbench.study.loky_stream import loky_stream
