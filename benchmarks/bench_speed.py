@@ -69,8 +69,9 @@ import bench_scale  # noqa: E402 - the Monte Carlo spec and its fresh-process ru
 import bench_study  # noqa: E402 - the 200-case spec and its cold / warm runners
 
 REPEAT = int(os.environ.get("EHBENCH_SPEED_REPEAT", "3"))
-#: adjacent (-j 1, -j 2) pairs of the cold and the warm runs and of the scheduler alone
-PAIRS = {"cold": max(REPEAT, 5), "warm": max(REPEAT, 9), "bare": max(REPEAT, 9)}
+#: adjacent (-j 1, -j 2) pairs of the cold and the warm runs and of the scheduler alone (even
+#: counts: each order of the two runs comes as often)
+PAIRS = {"cold": max(REPEAT, 6), "warm": max(REPEAT, 10), "bare": max(REPEAT, 10)}
 MC_CASES = 10_000
 EXPAND_SIZES = (10_000, 1_000_000)
 EXPAND_BUILT = 20_000  #: cases built of the 1e6 expansion (all with EHBENCH_EXPAND_ALL=1)
@@ -124,27 +125,39 @@ PAIR_SIMS = 150  #: simulations of the base case per process in a trial of kerne
 PAIR_TIMEOUT_S = 120  #: longest wait for a trial's process [s]
 
 
-def _pair_worker(case: object, sims: int, barrier: object, out: object) -> None:
-    """In a forked process: ``sims`` simulations of ``case`` after the barrier; puts (start,
-    end) [perf_counter s, one clock for the machine]."""
+def _pair_worker(case: object, sims: int, barrier: object, out: object, whole: bool) -> None:
+    """In a forked process: ``sims`` simulations of ``case`` after the barrier (``whole``:
+    the whole of a run's case in a worker, ``run_case``: simulation, metrics, verdict and
+    compressed traces); puts (start, end) [perf_counter s, one clock for the machine]."""
     from ehbench.sim.simulate import simulate
+    from ehbench.store import TraceOptions
+    from ehbench.study.runner import run_case
 
-    simulate(case)  # type: ignore[arg-type]
+    traces = TraceOptions()
+
+    def one() -> None:
+        if whole:
+            run_case("pair", case, traces)  # type: ignore[arg-type]
+        else:
+            simulate(case)  # type: ignore[arg-type]
+
+    one()
     barrier.wait()  # type: ignore[attr-defined]
     t0 = time.perf_counter()
     for _ in range(sims):
-        simulate(case)  # type: ignore[arg-type]
+        one()
     out.put((t0, time.perf_counter()))  # type: ignore[attr-defined]
 
 
-def _pair_trial(case: object, n: int) -> float:
+def _pair_trial(case: object, n: int, whole: bool = False) -> float:
     """Kernel throughput of ``n`` processes simulating at once [simulations per s]: n x
-    PAIR_SIMS over the span from the first start to the last end."""
+    PAIR_SIMS over the span from the first start to the last end (``whole``: see
+    :func:`_pair_worker`)."""
     import multiprocessing
 
     ctx = multiprocessing.get_context("fork")  # the kernels compiled here come along
     barrier, out = ctx.Barrier(n), ctx.Queue()
-    procs = [ctx.Process(target=_pair_worker, args=(case, PAIR_SIMS, barrier, out))
+    procs = [ctx.Process(target=_pair_worker, args=(case, PAIR_SIMS, barrier, out, whole))
              for _ in range(n)]  # fmt: skip
     for p in procs:
         p.start()
@@ -167,10 +180,11 @@ def kernel_pair(spec_path: Path) -> dict[str, float]:
     from ehbench.study.spec import load_spec
 
     if "fork" not in multiprocessing.get_all_start_methods():
-        return {"pair_ratio": math.nan, "pair_ratio_median": math.nan}
+        return {"pair_ratio": math.nan, "pair_ratio_median": math.nan,
+                "pair_case_ratio_median": math.nan}  # fmt: skip
     case = load_spec(spec_path).base
     best = {1: 0.0, 2: 0.0}
-    ratios = []
+    ratios, whole = [], []
     for k in range(2 * REPEAT):
         if k % 2:
             two, one = _pair_trial(case, 2), _pair_trial(case, 1)
@@ -178,7 +192,11 @@ def kernel_pair(spec_path: Path) -> dict[str, float]:
             one, two = _pair_trial(case, 1), _pair_trial(case, 2)
         best[1], best[2] = max(best[1], one), max(best[2], two)
         ratios.append(two / one)
-    return {"pair_ratio": best[2] / best[1], "pair_ratio_median": statistics.median(ratios)}
+        pair = (1, 2) if k % 2 == 0 else (2, 1)
+        rate = {n: _pair_trial(case, n, whole=True) for n in pair}
+        whole.append(rate[2] / rate[1])
+    return {"pair_ratio": best[2] / best[1], "pair_ratio_median": statistics.median(ratios),
+            "pair_case_ratio_median": statistics.median(whole)}  # fmt: skip
 
 
 def scheduler_alone(spec: object) -> dict[str, float]:
@@ -388,7 +406,8 @@ def main() -> dict[str, float]:
     print(
         f"kernel alone in two processes at once: {pair_med:.2f}x the throughput of one "
         f"({2 * REPEAT} pairs; best-of {pair:.2f}x; 2.00x on two free cores): P, the ceiling "
-        "of the -j2/-j1 ratios below",
+        "of the -j2/-j1 ratios below; the whole case of a worker (simulation, metrics, verdict, "
+        f"compressed traces) alone in two processes: {fig['pair_case_ratio_median']:.2f}x",
         flush=True,
     )
     fig.update(speedups(spec_path, tmp, pair_med))
@@ -402,8 +421,9 @@ def main() -> dict[str, float]:
         f"{fig['cold_ceiling_free']:.2f}x at P = 2)\n"
         f"-j2/-j1 on 200 cases, warm: {fig['warm_speedup_median']:.2f}x ({PAIRS['warm']} pairs; "
         f"best-of {fig['warm_speedup']:.2f}x, {fig['warm_j1_s']:.2f} s / {fig['warm_j2_s']:.2f} "
-        f"s); target >= {t['warm']}x; ceiling {fig['warm_ceiling']:.2f}x from P and the final "
-        f"commits, {fig['warm_j2_commit_s'] * 1e3:.0f} ms at -j 2 (median over the rounds)\n"
+        f"s); target >= {t['warm']}x; ceiling {fig['warm_ceiling']:.2f}x (median over the "
+        f"rounds) from P and the final commits, {fig['warm_j2_commit_s'] * 1e3:.0f} ms in the "
+        "best -j 2 run\n"
         f"the scheduler alone, nothing stored: {fig['bare_speedup_median']:.2f}x "
         f"({PAIRS['bare']} pairs; best-of {fig['bare_speedup']:.2f}x, {fig['bare_j1_s']:.2f} s "
         f"/ {fig['bare_j2_s']:.2f} s), so a warm run with a final commit at most "

@@ -19,8 +19,10 @@ from typing import Any
 
 def _last(args: Sequence[str], names: tuple[str, ...]) -> str | None:
     """The value of the last of the options ``names`` (``-j N``, ``-jN``, ``--jobs N``,
-    ``--jobs=N``) among ``args`` as click reads them: the last one given wins; ``""`` for
-    an option with nothing after it; None if none is given."""
+    ``--jobs=N``) among ``args``: the last one given wins, as in click; ``""`` for an option
+    with nothing after it; None if none is given. A plain reading: a token that is the value
+    of another option (``--set -j2``) or combined short flags (``-qj1``) are read otherwise
+    than click reads them, which costs nothing (see :func:`wants_workers`)."""
     value = None
     for k, tok in enumerate(args):
         if tok in names:
@@ -36,8 +38,11 @@ def _last(args: Sequence[str], names: tuple[str, ...]) -> str | None:
 def wants_workers(argv: Sequence[str]) -> bool:
     """Whether ``ehbench <argv>`` is a ``run`` that may use loky workers: the condition
     under which :func:`ehbench.cli.studies.run` starts the fork server (backend ``loky``
-    and ``-j`` not 1). False whenever the arguments are not plain (a help request, a ``-j``
-    that is not an integer, a ``--``): the command then decides, as before."""
+    and ``-j`` not 1), read plainly (:func:`_last`). False whenever the arguments are not
+    plain (a help request, a ``-j`` that is not an integer, a ``--``): the command then
+    decides, as before. A misreading is harmless: a wrong True starts a server that idles
+    (about a second of CPU on the other core; ``-j 1`` and dask runs make no loky pool), a
+    wrong False leaves the start to ``ehbench run``, 0.2-0.3 s later."""
     if not argv or argv[0] != "run":
         return False
     args = list(argv[1:])

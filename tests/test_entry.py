@@ -88,17 +88,25 @@ def test_the_script_is_this_entry_point():
 
 
 PROBE = """
-import sys, types
+import importlib.abc, importlib.util, sys
 seen = {}
-def fake_main():
-    from multiprocessing import forkserver
-    seen["typer"] = "typer" in sys.modules
-    seen["server"] = forkserver._forkserver._forkserver_pid is not None
-    return 0
-fake = types.ModuleType("ehbench.cli")
-fake.main = fake_main
-import ehbench
-sys.modules["ehbench.cli"] = fake
+
+class Fake(importlib.abc.MetaPathFinder, importlib.abc.Loader):
+    # ehbench.cli replaced by a module that does nothing: what the process holds is
+    # recorded at the moment the command line is imported
+    def find_spec(self, name, path, target=None):
+        if name != "ehbench.cli":
+            return None
+        from multiprocessing import forkserver
+        seen["typer"] = "typer" in sys.modules
+        seen["server"] = forkserver._forkserver._forkserver_pid is not None
+        return importlib.util.spec_from_loader(name, self)
+    def create_module(self, spec):
+        return None
+    def exec_module(self, module):
+        module.main = lambda: 0
+
+sys.meta_path.insert(0, Fake())
 sys.argv = ["ehbench", *sys.argv[1:]]
 from ehbench.__main__ import main
 main()
@@ -113,8 +121,8 @@ print(seen["typer"], seen["server"])
 )
 @pytest.mark.parametrize(("jobs", "started"), [("2", True), ("1", False)])
 def test_the_server_starts_before_the_command_line(jobs, started):
-    """In a fresh process: by the time the command line would be imported, the server is
-    running for ``-j 2`` (and typer is not imported yet), not for ``-j 1``."""
+    """In a fresh process: when the command line is imported, the server is running for
+    ``-j 2`` (and typer is not imported yet), not for ``-j 1``."""
     env = {k: v for k, v in os.environ.items() if k != "EHBENCH_WORKER_START"}
     out = subprocess.run(
         [sys.executable, "-c", PROBE, "run", "s.yaml", "-j", jobs],
