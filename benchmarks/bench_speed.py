@@ -21,7 +21,9 @@ in one run, each beside its target. Printed, not asserted:
   vCPUs share a physical core, or a busy host, less): no -j 2 of kernel-bound work can beat
   it; the warm ratio's ceiling is warm_j1 / (C2 + (warm_j1 - C1) / P), everything of the
   -j 1 run but its final commit C1 sped up by P and the -j 2 run's final commit C2 (after
-  its last result, both workers idle) added;
+  its last result, both workers idle) added; beside it, the same for the whole of a
+  worker's case (``run_case``: simulation, metrics, verdict, compressed traces), to tell
+  the cores' share of a shortfall from the scheduler's;
 - the scheduler alone: the 200 cases' chunks (the runner's sizes) in this process and on
   two loky workers through ``loky_stream`` (the runner's window), nothing expanded,
   journalled or stored, in PAIRS pairs (median and best-of): what is left of P once tasks go
