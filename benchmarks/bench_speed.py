@@ -43,9 +43,9 @@ in one run, each beside its target. Printed, not asserted:
   ``EHBENCH_EXPAND_ALL=1`` builds all 1e6, about ten minutes); target: within 50 MB.
 
 ``EHBENCH_SPEED_REPEAT`` (default 3) sets the repeats (and the least number of pairs). Every
-ceiling is computed from P's median (the statistic of the ratios it bounds) and printed from
-P's best-of too. The load average is printed: on a
-shared machine the speed-ups are those of the cores this process actually got.
+ceiling is computed from P's median (the statistic of the ratios it bounds); the Monte Carlo
+one is printed from P's best-of too. The load average is printed: on a shared machine the
+speed-ups are those of the cores this process actually got.
 """
 
 from __future__ import annotations
