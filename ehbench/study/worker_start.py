@@ -37,11 +37,11 @@ def context() -> Any:
 
 
 def start_server() -> None:
-    """Called by the ``ehbench`` script and ``ehbench run`` first thing when they may use loky
-    workers (a second call finds the server running): the command owns
-    this process, so its workers may come from the fork server (:func:`context`), which
-    starts now: its preload (about 0.9 s of CPU on another core) then runs while this
-    process imports, reads and expands the spec instead of after it. If the run then stays
+    """Called by the ``ehbench`` script and ``ehbench run`` first thing when they may use
+    loky workers (a second call finds the server running): the command owns this process,
+    so its workers may come from the fork server (:func:`context`), which starts now: its
+    preload (about 0.9 s of CPU on another core) then runs while this process imports,
+    reads and expands the spec instead of after it. If the run then stays
     in this process, the idle server exits with it."""
     _owned["process"] = True
     if context() is not None:
