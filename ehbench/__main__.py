@@ -8,10 +8,22 @@ scipy, the compiler and its registries: about 0.9 s of CPU on the other core) be
 earlier. ``ehbench run`` itself calls ``start_server`` again, which then finds the server
 running; with arguments this reading does not recognise, the server starts there, as it
 did before.
+
+When the command has ended (returned or raised, ``SystemExit`` included), the objects
+still alive are frozen out of the garbage collector (:func:`gc.freeze`). A process that
+has loaded the compiler's registries (every command that simulates) holds about 10^5
+objects the collector tracks, and the interpreter's shutdown spent about 0.3 s collecting
+and finalising them at every exit; frozen, they go with the process, and the exit takes
+about 0.03 s (``docs/performance.md``). Still done: the ``atexit`` handlers (loky's,
+multiprocessing's, logging's, h5py's), the finalisers of objects freed by their reference
+counts, and the flush of the standard streams. No longer done: the finalisers of objects
+in reference cycles. ehbench closes the files it writes (results, journal, checksums)
+before its command returns, and the HDF5 library closes any file left open at exit.
 """
 
 from __future__ import annotations
 
+import gc
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -60,7 +72,8 @@ def wants_workers(argv: Sequence[str]) -> bool:
 def main() -> Any:
     """Console entry point: one BLAS thread set (the fork server inherits this process's
     environment, as the workers do), the fork server started if the arguments ask for
-    workers, then the command line."""
+    workers, then the command line; when it has ended, the objects left frozen out of the
+    collector for a quick exit (see the module doc)."""
     from ehbench.core.threads import one_thread
 
     one_thread()
@@ -68,9 +81,12 @@ def main() -> Any:
         from ehbench.study.worker_start import start_server
 
         start_server()
-    from ehbench.cli import main as cli_main
+    try:
+        from ehbench.cli import main as cli_main
 
-    return cli_main()
+        return cli_main()
+    finally:
+        gc.freeze()  # the interpreter's shutdown collections then skip them
 
 
 if __name__ == "__main__":

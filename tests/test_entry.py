@@ -1,10 +1,12 @@
 """The ``ehbench`` script (ehbench.__main__): it reads from the arguments whether they ask
 for a ``run`` on loky workers and then starts the workers' fork server before the command
 line is imported. The reading is checked against click's own parse of the same arguments
-(the condition of ``ehbench.cli.studies.run``: backend loky and ``-j`` not 1)."""
+(the condition of ``ehbench.cli.studies.run``: backend loky and ``-j`` not 1). When the
+command ends, its objects are frozen out of the garbage collector (a quick exit)."""
 
 from __future__ import annotations
 
+import gc
 import multiprocessing
 import os
 import re
@@ -129,3 +131,37 @@ def test_the_server_starts_before_the_command_line(jobs, started):
         capture_output=True, text=True, timeout=120, env=env, check=True,
     )  # fmt: skip
     assert out.stdout.split() == ["False", str(started)]
+
+
+@pytest.mark.parametrize("ending", ["returns", "exits", "raises"])
+def test_the_objects_are_frozen_out_of_the_collector_when_the_command_ends(ending, monkeypatch):
+    """However the command ends (a return, SystemExit as click's standalone mode ends, an
+    error), its objects are frozen before the interpreter shuts down, and the ending
+    itself passes through unchanged."""
+    import ehbench.cli
+    from ehbench import __main__ as entry
+
+    def command() -> int:
+        if ending == "exits":
+            raise SystemExit(3)
+        if ending == "raises":
+            raise RuntimeError("boom")
+        return 7
+
+    monkeypatch.setattr(ehbench.cli, "main", command)
+    monkeypatch.setattr(sys, "argv", ["ehbench", "validate", "s.yaml"])
+    gc.unfreeze()
+    assert gc.get_freeze_count() == 0
+    try:
+        if ending == "exits":
+            with pytest.raises(SystemExit) as exc:
+                entry.main()
+            assert exc.value.code == 3
+        elif ending == "raises":
+            with pytest.raises(RuntimeError, match="boom"):
+                entry.main()
+        else:
+            assert entry.main() == 7
+        assert gc.get_freeze_count() > 0
+    finally:
+        gc.unfreeze()
