@@ -16,7 +16,8 @@ in one run, each beside its target. Printed, not asserted:
   none``), ``ehbench run -j 2`` in a fresh process: cases/s end to end and as % of twice the
   single-core ``evaluate`` throughput (target >= 90 %);
 - what two cores give the kernel alone, P: the throughput of two forked processes
-  simulating the base case at once over that of one, 2 x REPEAT pairs: median and best-of (no
+  simulating the base case at once over that of one, 2 x REPEAT pairs: median and best-of,
+  and the range of each throughput over the pairs (no
   scheduler, store or parent process; 2.0 on two free cores; on a virtual machine whose two
   vCPUs share a physical core, or a busy host, less): no -j 2 of kernel-bound work can beat
   it; the warm ratio's ceiling is warm_j1 / (C2 + (warm_j1 - C1) / P), everything of the
@@ -174,31 +175,38 @@ def _pair_trial(case: object, n: int, whole: bool = False) -> float:
 def kernel_pair(spec_path: Path) -> dict[str, float]:
     """What two cores give the kernel alone: the throughput of two processes simulating
     the base case at once over that of one, in 2 x REPEAT trials whose order alternates:
-    the median of the trials' ratios and the best-of ratio. No scheduler, store or parent
-    in the way: the ceiling of every -j2/-j1 ratio of kernel-bound work on this machine
-    (2.0 on two free cores)."""
+    the median of the trials' ratios and the best-of ratio, and the range of each
+    throughput over the trials [simulations per s] (on a host whose one-process speed
+    swings while the two processes' total holds, P follows the one process). No
+    scheduler, store or parent in the way: the ceiling of every -j2/-j1 ratio of
+    kernel-bound work on this machine (2.0 on two free cores)."""
     import multiprocessing
 
     from ehbench.study.spec import load_spec
 
     if "fork" not in multiprocessing.get_all_start_methods():
-        return {"pair_ratio": math.nan, "pair_ratio_median": math.nan,
-                "pair_case_ratio_median": math.nan}  # fmt: skip
+        return dict.fromkeys(("pair_ratio", "pair_ratio_median", "pair_case_ratio_median",
+                              "pair_one_min", "pair_one_max", "pair_two_min",
+                              "pair_two_max"), math.nan)  # fmt: skip
     case = load_spec(spec_path).base
-    best = {1: 0.0, 2: 0.0}
+    rates: dict[int, list[float]] = {1: [], 2: []}
     ratios, whole = [], []
     for k in range(2 * REPEAT):
         if k % 2:
             two, one = _pair_trial(case, 2), _pair_trial(case, 1)
         else:
             one, two = _pair_trial(case, 1), _pair_trial(case, 2)
-        best[1], best[2] = max(best[1], one), max(best[2], two)
+        rates[1].append(one)
+        rates[2].append(two)
         ratios.append(two / one)
         pair = (1, 2) if k % 2 == 0 else (2, 1)
         rate = {n: _pair_trial(case, n, whole=True) for n in pair}
         whole.append(rate[2] / rate[1])
-    return {"pair_ratio": best[2] / best[1], "pair_ratio_median": statistics.median(ratios),
-            "pair_case_ratio_median": statistics.median(whole)}  # fmt: skip
+    return {"pair_ratio": max(rates[2]) / max(rates[1]),
+            "pair_ratio_median": statistics.median(ratios),
+            "pair_case_ratio_median": statistics.median(whole),
+            "pair_one_min": min(rates[1]), "pair_one_max": max(rates[1]),
+            "pair_two_min": min(rates[2]), "pair_two_max": max(rates[2])}  # fmt: skip
 
 
 def scheduler_alone(spec: object) -> dict[str, float]:
@@ -409,7 +417,10 @@ def main() -> dict[str, float]:
         f"kernel alone in two processes at once: {pair_med:.2f}x the throughput of one "
         f"({2 * REPEAT} pairs; best-of {pair:.2f}x; 2.00x on two free cores): P, the ceiling "
         "of the -j2/-j1 ratios below; the whole case of a worker (simulation, metrics, verdict, "
-        f"compressed traces) alone in two processes: {fig['pair_case_ratio_median']:.2f}x",
+        f"compressed traces) alone in two processes: {fig['pair_case_ratio_median']:.2f}x; "
+        f"simulations per s over the trials: one process {fig['pair_one_min']:.0f}-"
+        f"{fig['pair_one_max']:.0f}, two at once {fig['pair_two_min']:.0f}-"
+        f"{fig['pair_two_max']:.0f} in all",
         flush=True,
     )
     fig.update(speedups(spec_path, tmp, pair_med))
