@@ -176,8 +176,7 @@ def kernel_pair(spec_path: Path) -> dict[str, float]:
     """What two cores give the kernel alone: the throughput of two processes simulating
     the base case at once over that of one, in 2 x REPEAT trials whose order alternates:
     the median of the trials' ratios and the best-of ratio, and the range of each
-    throughput over the trials [simulations per s] (on a host whose one-process speed
-    swings while the two processes' total holds, P follows the one process). No
+    throughput over the trials [simulations per s]: how far each swings on this host. No
     scheduler, store or parent in the way: the ceiling of every -j2/-j1 ratio of
     kernel-bound work on this machine (2.0 on two free cores)."""
     import multiprocessing
