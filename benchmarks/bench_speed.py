@@ -14,7 +14,8 @@ in one run, each beside its target. Printed, not asserted:
   (target <= 10 %);
 - 10,000 Monte Carlo cases of ``bench_scale`` (0.3 s each), metrics only (``--traces
   none``), ``ehbench run -j 2`` in a fresh process: cases/s end to end and as % of twice the
-  single-core ``evaluate`` throughput (target >= 90 %);
+  single-core ``evaluate`` throughput, measured before and after the run and averaged
+  (target >= 90 %);
 - what two cores give the kernel alone, P: the throughput of two forked processes
   simulating the base case at once over that of one, 2 x REPEAT pairs: median and best-of,
   and the range of each throughput over the pairs (no
@@ -342,13 +343,21 @@ def fixed_cost_s(spec_text: str, name: str, tmp: Path) -> float:
 
 
 def monte_carlo(tmp: Path) -> dict[str, float]:
-    """10k Monte Carlo cases, metrics only, -j 2 end to end against 2x single core."""
+    """10k Monte Carlo cases, metrics only, -j 2 end to end against 2x single core k: k
+    measured right before and right after the run and averaged over the time it takes
+    (the harmonic mean of the two rates), so that a drift of the machine's speed during
+    the minute between them weighs on k as on the run (once measured before only, k read
+    423 against 643-728 cases/s in the runs around it, and the share 103 %)."""
     spec_path = tmp / "mc.yaml"
     spec_path.write_text(bench_scale.SPEC.format(n=MC_CASES, duration=bench_scale.DURATION_S))
-    k = bench_scale.kernel_throughput(spec_path)
+    k_before = bench_scale.kernel_throughput(spec_path)
     r = bench_scale.run_once(spec_path, tmp / "mc.h5", "none", MC_CASES)
+    k_after = bench_scale.kernel_throughput(spec_path)
+    k = 2 / (1 / k_before + 1 / k_after)
     return {
         "mc_kernel_cases_per_s": k,
+        "mc_kernel_before": k_before,
+        "mc_kernel_after": k_after,
         "mc_cases_per_s": r["cases_per_s"],
         "mc_pct": 100 * r["cases_per_s"] / (2 * k),
         "mc_runner_pct": 100 * r["runner_cases_per_s"] / (2 * k),
@@ -453,7 +462,8 @@ def main() -> dict[str, float]:
     fig["mc_ceiling_free_pct"] = _mc_ceiling(fmc, MC_CASES, k, 2.0)
     print(
         f"10k Monte Carlo, metrics only, -j2 end to end: {fig['mc_cases_per_s']:.0f} cases/s "
-        f"= {fig['mc_pct']:.0f} % of 2 x {k:.0f} (single core; runner's own wall "
+        f"= {fig['mc_pct']:.0f} % of 2 x {k:.0f} (single core, {fig['mc_kernel_before']:.0f} "
+        f"before and {fig['mc_kernel_after']:.0f} after the run; runner's own wall "
         f"{fig['mc_runner_pct']:.0f} %; target >= {t['mc_pct']:g} %; ceiling "
         f"{fig['mc_ceiling_pct']:.0f} % from P and the {fmc:.2f} s fixed cost of a one-case "
         f"run, {fig['mc_ceiling_best_pct']:.0f} % from P's best-of, "
