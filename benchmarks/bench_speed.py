@@ -21,7 +21,8 @@ in one run, each beside its target. Printed, not asserted:
   and the range of each throughput over the pairs (no
   scheduler, store or parent process; 2.0 on two free cores; on a virtual machine whose two
   vCPUs share a physical core, or a busy host, less): no -j 2 of kernel-bound work can beat
-  it; the warm ratio's ceiling is warm_j1 / (C2 + (warm_j1 - C1) / P), everything of the
+  the P of the same seconds (this host's P moves within seconds: docs/performance.md);
+  the warm ratio's ceiling is warm_j1 / (C2 + (warm_j1 - C1) / P), everything of the
   -j 1 run but its final commit C1 sped up by P and the -j 2 run's final commit C2 (after
   its last result, both workers idle) added; beside it, the same for the whole of a
   worker's case (``run_case``: simulation, metrics, verdict, compressed traces), to tell
@@ -345,9 +346,10 @@ def fixed_cost_s(spec_text: str, name: str, tmp: Path) -> float:
 def monte_carlo(tmp: Path) -> dict[str, float]:
     """10k Monte Carlo cases, metrics only, -j 2 end to end against 2x single core k: k
     measured right before and right after the run and averaged over the time it takes
-    (the harmonic mean of the two rates), so that a drift of the machine's speed during
-    the minute between them weighs on k as on the run (once measured before only, k read
-    423 against 643-728 cases/s in the runs around it, and the share 103 %)."""
+    (the harmonic mean of the two rates), so that k spans the run's minute as the run does:
+    a steady drift is followed, a dip between the two is only averaged (once measured
+    before only, k read 423 against 643-728 cases/s in the runs around it, and the share
+    103 %)."""
     spec_path = tmp / "mc.yaml"
     spec_path.write_text(bench_scale.SPEC.format(n=MC_CASES, duration=bench_scale.DURATION_S))
     k_before = bench_scale.kernel_throughput(spec_path)

@@ -14,9 +14,10 @@ still alive are frozen out of the garbage collector (:func:`gc.freeze`). A proce
 has loaded the compiler's registries (every command that simulates) holds about 10^5
 objects the collector tracks, and the interpreter's shutdown spent about 0.3 s collecting
 and finalising them at every exit; frozen, they go with the process, and the exit takes
-about 0.03 s (``docs/performance.md``). Still done: the ``atexit`` handlers (loky's,
-multiprocessing's, logging's, h5py's), the finalisers of objects freed by their reference
-counts, and the flush of the standard streams. No longer done: the finalisers of objects
+about 0.03 s (``docs/performance.md``). Still done: the exit handlers (loky's and
+concurrent.futures' thread shutdowns; the ``atexit`` ones: multiprocessing's, logging's,
+h5py's), the finalisers of objects freed by their reference counts, and the flush of the
+standard streams. No longer done: the finalisers of objects
 in reference cycles. ehbench closes the files it writes (results, journal, checksums)
 before its command returns, and the HDF5 library closes any file left open at exit.
 """

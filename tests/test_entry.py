@@ -142,6 +142,7 @@ def test_the_objects_are_frozen_out_of_the_collector_when_the_command_ends(endin
     from ehbench import __main__ as entry
 
     def command() -> int:
+        assert gc.get_freeze_count() == 0  # nothing frozen before the command has ended
         if ending == "exits":
             raise SystemExit(3)
         if ending == "raises":
