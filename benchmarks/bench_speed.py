@@ -18,10 +18,10 @@ in one run, each beside its target. Printed, not asserted:
   (target >= 90 %);
 - what two cores give the kernel alone, P: the throughput of two forked processes
   simulating the base case at once over that of one, 2 x REPEAT pairs: median and best-of,
-  and the range of each throughput over the pairs (no
-  scheduler, store or parent process; 2.0 on two free cores; on a virtual machine whose two
-  vCPUs share a physical core, or a busy host, less): no -j 2 of kernel-bound work can beat
-  the P of the same seconds (this host's P moves within seconds: docs/performance.md);
+  and the range of each throughput over the pairs (no scheduler, store or parent process;
+  2.0 on two free cores; on a virtual machine whose two vCPUs share a physical core, or a
+  busy host, less): no -j 2 of kernel-bound work can beat the P of the same seconds (this
+  host's P moves within seconds: docs/performance.md);
   the warm ratio's ceiling is warm_j1 / (C2 + (warm_j1 - C1) / P), everything of the
   -j 1 run but its final commit C1 sped up by P and the -j 2 run's final commit C2 (after
   its last result, both workers idle) added; beside it, the same for the whole of a

@@ -17,9 +17,9 @@ and finalising them at every exit; frozen, they go with the process, and the exi
 about 0.03 s (``docs/performance.md``). Still done: the exit handlers (loky's and
 concurrent.futures' thread shutdowns; the ``atexit`` ones: multiprocessing's, logging's,
 h5py's), the finalisers of objects freed by their reference counts, and the flush of the
-standard streams. No longer done: the finalisers of objects
-in reference cycles. ehbench closes the files it writes (results, journal, checksums)
-before its command returns, and the HDF5 library closes any file left open at exit.
+standard streams. No longer done: the finalisers of objects in reference cycles. ehbench
+closes the files it writes (results, journal, checksums) before its command returns, and
+the HDF5 library closes any file left open at exit.
 """
 
 from __future__ import annotations
