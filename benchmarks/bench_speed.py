@@ -193,15 +193,12 @@ def kernel_pair(spec_path: Path) -> dict[str, float]:
     rates: dict[int, list[float]] = {1: [], 2: []}
     ratios, whole = [], []
     for k in range(2 * REPEAT):
-        if k % 2:
-            two, one = _pair_trial(case, 2), _pair_trial(case, 1)
-        else:
-            one, two = _pair_trial(case, 1), _pair_trial(case, 2)
-        rates[1].append(one)
-        rates[2].append(two)
-        ratios.append(two / one)
-        pair = (1, 2) if k % 2 == 0 else (2, 1)
-        rate = {n: _pair_trial(case, n, whole=True) for n in pair}
+        order = (1, 2) if k % 2 == 0 else (2, 1)
+        rate = {n: _pair_trial(case, n) for n in order}
+        rates[1].append(rate[1])
+        rates[2].append(rate[2])
+        ratios.append(rate[2] / rate[1])
+        rate = {n: _pair_trial(case, n, whole=True) for n in order}
         whole.append(rate[2] / rate[1])
     return {"pair_ratio": max(rates[2]) / max(rates[1]),
             "pair_ratio_median": statistics.median(ratios),
